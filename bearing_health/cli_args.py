@@ -1,0 +1,74 @@
+"""Argument helpers shared by the subcommands: bearing selection and numeric option types."""
+
+import argparse
+
+from bearing_health import bearing as bearing_module
+from bearing_health.errors import describe_range
+
+
+def number(low=None, high=None, low_inclusive=True, high_inclusive=True, integer=False):
+    """Make an argparse ``type`` accepting a number in a range; failures say the range."""
+
+    def parse(text):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            kind = 'a whole number' if integer else 'a number'
+            raise argparse.ArgumentTypeError(f'{text!r} is not {kind}') from None
+        if value != value or value in (float('inf'), float('-inf')):
+            raise argparse.ArgumentTypeError(f'{text!r} must be finite')
+        too_low = low is not None and (value < low or (value == low and not low_inclusive))
+        too_high = high is not None and (value > high or (value == high and not high_inclusive))
+        if too_low or too_high:
+            raise argparse.ArgumentTypeError(
+                f'{text} {describe_range(low, high, low_inclusive, high_inclusive)}')
+        return value
+
+    parse.__name__ = 'integer' if integer else 'number'
+    return parse
+
+
+def add_bearing_arguments(parser, default=bearing_module.DEFAULT_PRESET):
+    """Options that choose a bearing: a preset, or explicit geometry overriding it."""
+    group = parser.add_argument_group('bearing')
+    group.add_argument('--bearing', default=default,
+                       help=f'preset name ({", ".join(sorted(bearing_module.PRESETS))}); '
+                            'explicit geometry options below override it')
+    group.add_argument('--elements', type=number(3, 200, integer=True), default=None,
+                       help='number of rolling elements')
+    group.add_argument('--element-diameter-mm', type=number(0, low_inclusive=False), default=None,
+                       help='ball or roller diameter, mm')
+    group.add_argument('--pitch-diameter-mm', type=number(0, low_inclusive=False), default=None,
+                       help='pitch diameter, mm')
+    group.add_argument('--contact-angle-deg', type=number(0, 45), default=None,
+                       help='nominal contact angle, degrees')
+    group.add_argument('--roller-length-mm', type=number(0, low_inclusive=False), default=None,
+                       help='effective roller length, mm (cylindrical rollers)')
+    group.add_argument('--clearance-um', type=number(0, 1000), default=None,
+                       help='radial internal clearance, micrometres (preset: 0)')
+
+
+def bearing_from_args(args):
+    """Return the BearingGeometry the bearing options describe (BearingHealthError if bad)."""
+    base = bearing_module.preset(args.bearing)
+    explicit = {
+        'n_elements': args.elements,
+        'element_diameter_m': None if args.element_diameter_mm is None
+        else args.element_diameter_mm * 1e-3,
+        'pitch_diameter_m': None if args.pitch_diameter_mm is None
+        else args.pitch_diameter_mm * 1e-3,
+        'contact_angle_rad': None if args.contact_angle_deg is None
+        else args.contact_angle_deg * 3.141592653589793 / 180.0,
+        'roller_length_m': None if args.roller_length_mm is None
+        else args.roller_length_mm * 1e-3,
+        'radial_clearance_m': None if args.clearance_um is None else args.clearance_um * 1e-6,
+    }
+    changes = {key: value for key, value in explicit.items() if value is not None}
+    if not changes:
+        return base
+    fields = base.to_dict()
+    fields.update(changes)
+    if any(key != 'radial_clearance_m' for key in changes):
+        fields['name'] = 'custom'
+        fields['source'] = 'command-line geometry'
+    return bearing_module.BearingGeometry(**fields)

@@ -1,0 +1,1 @@
+"""`bearing-health` subcommands, one module each (found by bearing_health.cli)."""

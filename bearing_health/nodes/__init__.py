@@ -1,0 +1,1 @@
+"""rclpy nodes: thin shells over the plain modules."""

@@ -1,0 +1,60 @@
+"""The `bearing-health` command line: JSON output, help and one-line errors (exit 2)."""
+
+import json
+import subprocess
+import sys
+
+from bearing_health.cli import main
+import pytest
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, '-m', 'bearing_health.cli', *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_frequencies_json(capsys):
+    assert main(['frequencies', '--bearing', '6205', '--rpm', '1797', '--json']) == 0
+    result = json.loads(capsys.readouterr().out)
+    shaft = result['shaft_hz']
+    assert shaft == pytest.approx(1797 / 60)
+    assert result['bpfo_hz'] / shaft == pytest.approx(3.5848, rel=1e-3)
+    assert result['bpfi_hz'] / shaft == pytest.approx(5.4152, rel=1e-3)
+    assert result['ftf_hz'] / shaft == pytest.approx(0.3983, rel=1e-3)
+    assert result['bsf_hz'] / shaft == pytest.approx(2.3567, rel=1e-3)
+    assert result['element_spacing_deg'] == pytest.approx(40.0)
+    assert set(result) == {'bearing', 'shaft_hz', 'bpfo_hz', 'bpfi_hz', 'bsf_hz', 'ftf_hz',
+                           'element_spacing_deg'}
+
+
+def test_explicit_geometry(capsys):
+    assert main(['frequencies', '--elements', '9', '--element-diameter-mm', '7.94',
+                 '--pitch-diameter-mm', '39.04', '--contact-angle-deg', '0', '--rpm', '60',
+                 '--json']) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result['bpfo_hz'] == pytest.approx(3.5848, rel=1e-3)
+
+
+@pytest.mark.parametrize('args, field', [
+    (['--rpm', '0'], '--rpm'),
+    (['--rpm', 'fast'], '--rpm'),
+    (['--rpm', '100', '--elements', '0'], '--elements'),
+    (['--rpm', '100', '--element-diameter-mm', '-2'], '--element-diameter-mm'),
+    (['--rpm', '100', '--element-diameter-mm', '40'], 'element_diameter_m'),
+    (['--rpm', '100', '--bearing', 'nope'], 'bearing'),
+])
+def test_bad_input_is_one_line_exit_2(args, field):
+    done = run_cli('frequencies', *args)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert field in lines[0]
+    assert 'Traceback' not in done.stderr
+
+
+def test_help_mentions_units():
+    done = run_cli('frequencies', '--help')
+    assert done.returncode == 0
+    for unit in ('rpm', 'mm', 'degrees', 'Hz'):
+        assert unit in done.stdout
+    assert run_cli('--help').returncode == 0

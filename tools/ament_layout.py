@@ -1,0 +1,47 @@
+"""
+Give a pip-installed venv the ament layout that `ros2 run` and ament_index expect.
+
+colcon does this on a real Jazzy install; pip puts console scripts in <prefix>/bin and (in
+editable mode) skips data_files, so this links them into <prefix>/lib/bearing_health and
+<prefix>/share/... as colcon would.
+"""
+
+import os
+from pathlib import Path
+import shutil
+import sys
+
+PACKAGE = 'bearing_health'
+EXECUTABLES = ('vibration_source', 'defect_estimator', 'bearing-health')
+
+
+def main(prefix, source):
+    """Create the layout under ``prefix`` from the source tree ``source``."""
+    prefix = Path(prefix).resolve()
+    source = Path(source).resolve()
+    index = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    share = prefix / 'share' / PACKAGE
+    lib = prefix / 'lib' / PACKAGE
+    for folder in (index, share, lib):
+        folder.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(source / 'resource' / PACKAGE, index / PACKAGE)
+    shutil.copyfile(source / 'package.xml', share / 'package.xml')
+    for name in ('config', 'launch'):
+        target = share / name
+        if target.is_symlink() or target.is_file():
+            target.unlink()
+        elif target.is_dir():
+            shutil.rmtree(target)
+        target.symlink_to(source / name, target_is_directory=True)
+    for name in EXECUTABLES:
+        script = prefix / 'bin' / name
+        link = lib / name
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        if script.exists():
+            os.symlink(script, link)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1], sys.argv[2]))
