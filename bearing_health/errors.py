@@ -38,7 +38,7 @@ class InputFormatError(BearingHealthError, ValueError):
 
 def require_range(field, value, low=None, high=None, low_inclusive=True,
                   high_inclusive=True):
-    """Return ``float(value)`` if it lies in the given range, else raise :class:`ParameterError`."""
+    """Return ``float(value)`` if it lies in the range, else raise :class:`ParameterError`."""
     try:
         number = float(value)
     except (TypeError, ValueError):
