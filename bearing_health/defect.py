@@ -11,7 +11,8 @@ or a roller's cross-section) whose centre sits at radius rho on its angle theta.
 intact arc of radius R_o outside the defect, two edge walls (sharp, or sloped by an edge angle)
 whose top points are the entry and exit corners, and a floor at R_o + depth (+ roughness).
 The outer contact is the minimum-distance contact: the penetration is the largest of the
-candidates' and the force acts from the contact point towards the centre, so at a corner it is oblique (not radial).
+candidates' and the force acts from the contact point towards the centre, so at a corner it
+is oblique (not radial).
 Where two candidates touch at once (an element bridging a narrow defect) the direction is their
 load-weighted mean, which keeps the force continuous and a defect narrower than the footprint
 nearly invisible, as it should be.
