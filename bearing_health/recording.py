@@ -1,0 +1,133 @@
+"""
+A vibration recording with its operating point and (for simulations) its ground truth.
+
+This is what flows between the simulator, the file readers, the bag reader and the estimator,
+and what ``bearing-health simulate --out x.npz`` writes, so that ``bearing-health estimate x.npz``
+needs no extra flags.
+"""
+
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+
+from bearing_health.bearing import BearingGeometry
+from bearing_health.defect import OuterRaceDefect
+from bearing_health.errors import InputFormatError
+import numpy as np
+
+NPZ_FORMAT_VERSION = 1
+
+
+@dataclass
+class Recording:
+    """
+    One channel of vibration and what is known about how it was taken.
+
+    Attributes
+    ----------
+    signal : numpy.ndarray
+        Samples, 1-D float (acceleration, m/s^2 for simulations; g for CWRU files).
+    fs_hz : float
+        Sample rate, hertz.
+    shaft_hz : float or None
+        Shaft speed, hertz, when known.
+    load_n : float or None
+        Radial load, newtons, when known.
+    bearing : BearingGeometry or None
+        The monitored bearing, when known.
+    defect : OuterRaceDefect or None
+        The true defect (simulations only).
+    truth : dict
+        Ground-truth arrays of a simulation (``entry_times_s``, ``exit_times_s``,
+        ``entry_angles_rad``, ``exit_angles_rad``, ``element_index``...), empty otherwise.
+    start_time_s : float
+        Time of the first sample, seconds.
+    channel : str
+        Channel / sensor name.
+    source : str
+        Where the samples came from (file path, simulator, topic).
+
+    """
+
+    signal: np.ndarray
+    fs_hz: float
+    shaft_hz: float = None
+    load_n: float = None
+    bearing: BearingGeometry = None
+    defect: OuterRaceDefect = None
+    truth: dict = field(default_factory=dict)
+    start_time_s: float = 0.0
+    channel: str = 'vibration'
+    source: str = ''
+
+    @property
+    def duration_s(self):
+        """Length of the recording, seconds."""
+        return len(self.signal) / self.fs_hz
+
+    def save_npz(self, path):
+        """Write the recording as ``.npz`` (signal as float32, metadata as JSON strings)."""
+        arrays = {
+            'signal': np.asarray(self.signal, dtype=np.float32),
+            'fs_hz': np.float64(self.fs_hz),
+            'start_time_s': np.float64(self.start_time_s),
+            'format_version': np.int64(NPZ_FORMAT_VERSION),
+            'channel': np.str_(self.channel),
+            'source': np.str_(self.source),
+        }
+        if self.shaft_hz is not None:
+            arrays['shaft_hz'] = np.float64(self.shaft_hz)
+        if self.load_n is not None:
+            arrays['load_n'] = np.float64(self.load_n)
+        if self.bearing is not None:
+            arrays['bearing_json'] = np.str_(json.dumps(self.bearing.to_dict()))
+        if self.defect is not None:
+            arrays['defect_json'] = np.str_(json.dumps(self.defect.to_dict()))
+        for key, value in self.truth.items():
+            arrays[f'truth_{key}'] = np.asarray(value)
+        np.savez_compressed(path, **arrays)
+
+
+def _scalar(archive, key):
+    return float(archive[key]) if key in archive.files else None
+
+
+def load_npz_recording(path, channel=None):
+    """
+    Read an ``.npz`` written by :meth:`Recording.save_npz`, or one with named channel arrays.
+
+    Archives without ``signal`` (e.g. the CWRU files' ``DE``/``FE``/``BA``) need ``channel``;
+    without it the first of ``DE``, ``FE``, ``BA`` (then any 1-D array) is used.
+    """
+    path = Path(path)
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise InputFormatError(f'{path}: not a readable .npz archive ({error})') from None
+    with archive:
+        names = archive.files
+        if channel is None:
+            channel = 'signal' if 'signal' in names else next(
+                (name for name in ('DE', 'FE', 'BA') if name in names), None)
+        if channel is None or channel not in names:
+            numeric = [name for name in names if archive[name].dtype.kind == 'f'
+                       and archive[name].size > 1]
+            raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
+                                   f'channels: {", ".join(numeric) or "none"}')
+        signal = np.asarray(archive[channel], dtype=np.float64).reshape(-1)
+        bearing = defect = None
+        if 'bearing_json' in names:
+            bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))
+        if 'defect_json' in names:
+            defect = OuterRaceDefect(**json.loads(str(archive['defect_json'])))
+        truth = {name[len('truth_'):]: archive[name] for name in names
+                 if name.startswith('truth_')}
+        return Recording(
+            signal=signal,
+            fs_hz=_scalar(archive, 'fs_hz'),
+            shaft_hz=_scalar(archive, 'shaft_hz'),
+            load_n=_scalar(archive, 'load_n'),
+            bearing=bearing, defect=defect, truth=truth,
+            start_time_s=_scalar(archive, 'start_time_s') or 0.0,
+            channel=str(archive['channel']) if 'channel' in names else channel,
+            source=str(path))
