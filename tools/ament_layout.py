@@ -34,13 +34,27 @@ def main(prefix, source):
             shutil.rmtree(target)
         target.symlink_to(source / name, target_is_directory=True)
     for name in EXECUTABLES:
-        script = prefix / 'bin' / name
-        link = lib / name
-        if link.is_symlink() or link.exists():
-            link.unlink()
-        if script.exists():
-            os.symlink(script, link)
+        link_executable(prefix / 'bin' / name, lib / name)
     return 0
+
+
+def link_executable(script, link):
+    """
+    Make the console script available both in ``bin/`` and in ``lib/<package>/``.
+
+    ``pip install .`` writes it to ``bin/``; ``pip install -e .`` (setuptools develop) honours
+    setup.cfg's ``script_dir`` and writes it to ``lib/<package>/``. Whichever is a real file
+    stays, the other becomes a symlink to it.
+    """
+    if script.is_file() and not script.is_symlink():
+        real, other = script, link
+    elif link.is_file() and not link.is_symlink():
+        real, other = link, script
+    else:
+        return
+    if other.is_symlink() or other.exists():
+        other.unlink()
+    os.symlink(real, other)
 
 
 if __name__ == '__main__':
