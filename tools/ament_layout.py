@@ -48,24 +48,5 @@ def main(prefix, source):
     return 0
 
 
-def link_executable(script, link):
-    """
-    Make the console script available both in ``bin/`` and in ``lib/<package>/``.
-
-    ``pip install .`` writes it to ``bin/``; ``pip install -e .`` (setuptools develop) honours
-    setup.cfg's ``script_dir`` and writes it to ``lib/<package>/``. Whichever is a real file
-    stays, the other becomes a symlink to it.
-    """
-    if script.is_file() and not script.is_symlink():
-        real, other = script, link
-    elif link.is_file() and not link.is_symlink():
-        real, other = link, script
-    else:
-        return
-    if other.is_symlink() or other.exists():
-        other.unlink()
-    os.symlink(real, other)
-
-
 if __name__ == '__main__':
     sys.exit(main(sys.argv[1], sys.argv[2]))
