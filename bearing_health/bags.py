@@ -1,0 +1,378 @@
+"""
+rosbag2 bags (sqlite3 and mcap) through rosbags: vibration bags and raw message iteration.
+
+Pure Python, no rclpy: :func:`write_vibration_bag` turns a :class:`Recording` into chunk
+messages (see :mod:`bearing_health.chunks`), :func:`read_vibration_bag` turns them back, and
+:func:`iter_raw_messages` yields the serialized CDR of any bag, including bags written by real
+rosbag2 that read 0 messages when opened by directory (their metadata QoS differs from the
+storage file's): such bags are re-read through their storage files, and a bag whose metadata
+promises messages that cannot be read raises instead of reporting 0.
+"""
+
+from dataclasses import dataclass
+import functools
+from pathlib import Path
+
+from bearing_health import chunks
+from bearing_health.errors import InputFormatError, ParameterError
+from bearing_health.recording import Recording
+import numpy as np
+
+STORAGES = ('mcap', 'sqlite3')
+DEFAULT_TOPIC = '/vibration'
+STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+
+
+@functools.lru_cache(maxsize=1)
+def typestore():
+    """Return the rosbags type store of ROS 2 Jazzy (common_interfaces included)."""
+    from rosbags.typesys import get_typestore, Stores
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def default_qos(reliable=True, depth=100):
+    """Return a rosbags Qos record (KEEP_LAST, volatile) for a bag connection."""
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(history=QosHistory.KEEP_LAST, depth=depth,
+               reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               durability=QosDurability.VOLATILE, deadline=zero, lifespan=zero,
+               liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=zero,
+               avoid_ros_namespace_conventions=False)
+
+
+def open_writer(path, storage='mcap'):
+    """
+    Return an opened rosbags ``Writer`` (metadata version 9) for a new bag folder.
+
+    ``storage`` is ``'mcap'`` or ``'sqlite3'``; the folder must not exist yet.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+    if storage not in STORAGES:
+        raise ParameterError('storage', storage, f'must be one of {", ".join(STORAGES)}')
+    path = Path(path)
+    if path.exists():
+        raise ParameterError('out', str(path), 'must not exist yet (rosbag2 creates the folder)')
+    plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
+    writer = Writer(path, version=9, storage_plugin=plugin)
+    try:
+        writer.open()
+    except WriterError as error:
+        raise InputFormatError(f'{path}: cannot create the bag ({error})') from None
+    return writer
+
+
+def add_topic(writer, topic, msgtype, qos=None):
+    """Add a connection to an opened writer; return it."""
+    return writer.add_connection(topic, msgtype, typestore=typestore(),
+                                 offered_qos_profiles=[qos or default_qos()])
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """
+    One serialized message of a bag.
+
+    Attributes
+    ----------
+    topic : str
+        Topic name.
+    msgtype : str
+        ROS type name, e.g. ``'std_msgs/msg/String'``.
+    timestamp_ns : int
+        Receive time stored in the bag, nanoseconds.
+    data : bytes
+        The CDR bytes (what ``Publisher.publish(bytes)`` sends).
+
+    """
+
+    topic: str
+    msgtype: str
+    timestamp_ns: int
+    data: bytes
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """
+    A topic of a bag.
+
+    Attributes
+    ----------
+    topic : str
+        Topic name.
+    msgtype : str
+        ROS type name.
+    message_count : int
+        Messages the metadata declares.
+    reliable : bool
+        Whether the recorded publisher offered reliable QoS (True when unknown).
+
+    """
+
+    topic: str
+    msgtype: str
+    message_count: int
+    reliable: bool = True
+
+
+def _check_bag(path):
+    path = Path(path)
+    if not path.exists():
+        raise InputFormatError(f'{path}: no such bag')
+    return path
+
+
+def _storage_files(path):
+    if path.is_file():
+        return [path]
+    return sorted(item for item in path.iterdir() if item.suffix in STORAGE_SUFFIXES)
+
+
+def _reader(path):
+    from rosbags.rosbag2 import Reader
+    return Reader(path)
+
+
+def _reader_errors():
+    from rosbags.rosbag2 import ReaderError
+    return (ReaderError, OSError, ValueError, KeyError)
+
+
+def _reliable(connection):
+    try:
+        profiles = connection.ext.offered_qos_profiles
+        return all(profile.reliability.name != 'BEST_EFFORT' for profile in profiles)
+    except AttributeError:
+        return True
+
+
+def bag_topics(path):
+    """Return the :class:`TopicInfo` of every topic of a bag (folder or storage file)."""
+    path = _check_bag(path)
+    try:
+        with _reader(path) as reader:
+            found = {}
+            for connection in reader.connections:
+                known = found.get(connection.topic)
+                count = connection.msgcount + (known.message_count if known else 0)
+                found[connection.topic] = TopicInfo(connection.topic, connection.msgtype, count,
+                                                    _reliable(connection))
+            return list(found.values())
+    except _reader_errors() as error:
+        raise InputFormatError(f'{path}: not a readable rosbag2 bag ({error})') from None
+
+
+def _iter_reader(path, topics):
+    with _reader(path) as reader:
+        selected = [connection for connection in reader.connections
+                    if topics is None or connection.topic in topics]
+        declared = sum(connection.msgcount for connection in selected)
+        if not selected:
+            return declared, iter(())
+
+        def generate():
+            with _reader(path) as again:
+                wanted = [connection for connection in again.connections
+                          if topics is None or connection.topic in topics]
+                for connection, timestamp, data in again.messages(connections=wanted):
+                    yield RawMessage(connection.topic, connection.msgtype, timestamp,
+                                     bytes(data))
+        return declared, generate()
+
+
+def iter_raw_messages(path, topics=None):
+    """
+    Yield every message of a bag as :class:`RawMessage`, in time order per storage file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag folder (with ``metadata.yaml``) or a single ``.db3`` / ``.mcap`` storage file.
+    topics : collection of str or None
+        Only these topics (default: all).
+
+    Raises
+    ------
+    InputFormatError
+        The bag cannot be read, or its metadata declares messages but none can be read.
+
+    """
+    path = _check_bag(path)
+    topics = None if topics is None else set(topics)
+    declared = 0
+    produced = 0
+    try:
+        declared, messages = _iter_reader(path, topics)
+        for message in messages:
+            produced += 1
+            yield message
+    except _reader_errors() as error:
+        if produced or not path.is_dir():
+            raise InputFormatError(f'{path}: cannot read the bag ({error})') from None
+    if produced == 0 and path.is_dir():
+        # Third-party rosbag2 bags: metadata.yaml QoS differs from the storage file's and
+        # rosbags reads 0 messages by directory; each storage file alone reads them all.
+        for storage in _storage_files(path):
+            try:
+                file_declared, messages = _iter_reader(storage, topics)
+                declared = max(declared, file_declared)
+                for message in messages:
+                    produced += 1
+                    yield message
+            except _reader_errors() as error:
+                raise InputFormatError(f'{storage}: cannot read the storage file '
+                                       f'({error})') from None
+    if produced == 0 and declared > 0:
+        raise InputFormatError(f'{path}: metadata declares {declared} messages on the selected '
+                               'topics but none could be read')
+
+
+def count_messages(path, topics=None):
+    """Return ``{topic: messages actually read}`` for a bag."""
+    counts = {}
+    for message in iter_raw_messages(path, topics):
+        counts[message.topic] = counts.get(message.topic, 0) + 1
+    return counts
+
+
+def deserialize(message):
+    """Decode a :class:`RawMessage` into a rosbags typestore message."""
+    return typestore().deserialize_cdr(message.data, message.msgtype)
+
+
+def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
+                        topic=DEFAULT_TOPIC, sensor_id=0, start_time_ns=None, sequence=0):
+    """
+    Write a recording as vibration chunks into a new bag.
+
+    Parameters
+    ----------
+    recording : Recording
+        Signal, sample rate and operating point (``shaft_hz``, ``load_n``) to carry.
+    path : str or Path
+        New bag folder.
+    storage : str
+        ``'mcap'`` or ``'sqlite3'``.
+    chunk_samples : int
+        Samples per chunk (the last one may be shorter).
+    topic : str
+        Topic name.
+    sensor_id : int
+        Sensor id written into every header.
+    start_time_ns : int or None
+        Time of the first sample, nanoseconds (default: ``recording.start_time_s``).
+    sequence : int
+        Sequence number of the first chunk.
+
+    Returns
+    -------
+    int
+        Number of messages written. Each is stored at the time its last sample was taken
+        (first-sample time + chunk duration), as a live driver would publish it.
+
+    """
+    signal = np.asarray(recording.signal, dtype=np.float64).reshape(-1)
+    if signal.size == 0:
+        raise InputFormatError('recording has no samples')
+    if start_time_ns is None:
+        start_time_ns = round(float(recording.start_time_s) * 1e9)
+    store = typestore()
+    writer = open_writer(path, storage)
+    try:
+        connection = add_topic(writer, topic, chunks.MSGTYPE)
+        ranges = chunks.split_samples(signal.size, chunk_samples)
+        for index, (start, stop) in enumerate(ranges):
+            first_ns = start_time_ns + round(start * 1e9 / recording.fs_hz)
+            msg = chunks.encode_chunk(signal[start:stop], recording.fs_hz,
+                                      start_time_ns=first_ns, sequence=sequence + index,
+                                      shaft_hz=recording.shaft_hz, load_n=recording.load_n,
+                                      sensor_id=sensor_id, types=store)
+            stamp = start_time_ns + round(stop * 1e9 / recording.fs_hz)
+            writer.write(connection, stamp, store.serialize_cdr(msg, chunks.MSGTYPE))
+    finally:
+        writer.close()
+    return len(ranges)
+
+
+def vibration_topics(path):
+    """Return the topics of a bag that carry ``std_msgs/msg/Float64MultiArray``."""
+    return [info.topic for info in bag_topics(path) if info.msgtype == chunks.MSGTYPE]
+
+
+def read_chunks(path, topic=None):
+    """
+    Decode the vibration chunks of a bag.
+
+    Returns
+    -------
+    tuple
+        ``(topic, chunks, malformed)``: the topic read, the valid :class:`chunks.Chunk` in bag
+        order and the list of :class:`chunks.MalformedChunkError` of the rejected messages.
+
+    """
+    candidates = vibration_topics(path)
+    if topic is None:
+        if not candidates:
+            raise InputFormatError(f'{path}: no std_msgs/msg/Float64MultiArray topic (vibration '
+                                   'chunks) in this bag')
+        named = [name for name in candidates if name.rstrip('/').endswith('vibration')]
+        topic = (named or candidates)[0]
+    elif topic not in candidates:
+        raise InputFormatError(f'topic = {topic!r}: not a vibration topic of {path}; available: '
+                               f'{", ".join(candidates) or "none"}')
+    good, bad = [], []
+    for message in iter_raw_messages(path, [topic]):
+        try:
+            good.append(chunks.decode_chunk(deserialize(message)))
+        except chunks.MalformedChunkError as error:
+            bad.append(error)
+    if not good:
+        detail = f' ({bad[0]})' if bad else ''
+        raise InputFormatError(f'{path}: topic {topic} holds no valid vibration chunk{detail}')
+    return topic, good, bad
+
+
+def contiguous_runs(chunk_list):
+    """
+    Split chunks into runs of consecutive sequence numbers and one sample rate.
+
+    Chunks are sorted by sequence number and duplicates (same sequence) dropped first. Returns
+    a list of lists of chunks.
+    """
+    ordered = {}
+    for chunk in chunk_list:
+        ordered.setdefault(chunk.sequence, chunk)
+    runs = []
+    for sequence in sorted(ordered):
+        chunk = ordered[sequence]
+        if runs and runs[-1][-1].sequence + 1 == sequence and runs[-1][-1].fs_hz == chunk.fs_hz:
+            runs[-1].append(chunk)
+        else:
+            runs.append([chunk])
+    return runs
+
+
+def read_vibration_bag(path, topic=None):
+    """
+    Read a bag's vibration topic as one :class:`Recording`.
+
+    Chunks are put in sequence order; if the stream has gaps or sample-rate changes, the
+    longest contiguous run is returned (``source`` says so). The operating point is combined
+    over the run with :func:`chunks.operating_point`, exactly as the online estimator does.
+    """
+    topic, good, bad = read_chunks(path, topic)
+    runs = contiguous_runs(good)
+    run = max(runs, key=lambda items: sum(chunk.n_samples for chunk in items))
+    signal = np.concatenate([chunk.samples for chunk in run])
+    shaft_hz, load_n = chunks.operating_point(
+        [(chunk.n_samples, chunk.shaft_hz, chunk.load_n) for chunk in run])
+    source = f'{path}:{topic}'
+    if len(runs) > 1 or bad:
+        source += (f' (chunks {run[0].sequence}..{run[-1].sequence}: longest contiguous run of '
+                   f'{len(runs)}; {len(bad)} malformed)')
+    units = chunks.UNITS.get(run[0].units, 'other')
+    return Recording(signal=signal, fs_hz=run[0].fs_hz, shaft_hz=shaft_hz, load_n=load_n,
+                     start_time_s=run[0].start_time_s,
+                     channel=f'sensor{run[0].sensor_id} ({units})', source=source)

@@ -1,0 +1,319 @@
+"""
+Estimate -> ``diagnostic_msgs/DiagnosticStatus`` contents, as plain data (no rclpy).
+
+Follows diagnostic_updater's conventions: one status per monitored bearing named
+``"<node name>: <bearing id>"``, ``hardware_id`` set, "Node starting up" until data arrive, a
+short human message and machine-readable KeyValues whose keys carry their units. Levels:
+
+- OK: no defect detected and size below ``warn_size_mm``;
+- WARN: a defect detected, or a size >= ``warn_size_mm``;
+- ERROR: a size >= ``error_size_mm``, or a spall longer than one element spacing (the size is
+  then aliased, see physics.md);
+- STALE: no vibration data for ``stale_timeout_s``.
+
+:class:`BearingMonitor` is the small diagnostic_updater equivalent the node calls about once a
+second; the node only copies :class:`StatusData` into the ROS message.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+from bearing_health.errors import ParameterError, require_range
+
+OK = 0
+WARN = 1
+ERROR = 2
+STALE = 3
+LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+STARTING_UP = 'Node starting up'
+
+# Estimate keys copied into KeyValues, in this order (units are in the names).
+ESTIMATE_KEYS = (
+    'fault_detected', 'fault_type', 'defect_size_mm', 'uncertainty_mm',
+    'defect_size_mm_baseline', 'beyond_one_spacing', 'detection_confidence', 'shaft_hz',
+    'bpfo_hz', 'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg',
+    'element_spacing_deg')
+STREAM_KEYS = ('chunks_received', 'chunks_used', 'chunks_lost', 'gaps', 'duplicates',
+               'out_of_order', 'fs_changes', 'restarts', 'malformed')
+
+
+@dataclass(frozen=True)
+class DiagnosticThresholds:
+    """
+    Level rules of a monitored bearing.
+
+    Attributes
+    ----------
+    warn_size_mm : float
+        Defect size from which the status is WARN, mm (> 0).
+    error_size_mm : float
+        Defect size from which the status is ERROR, mm (> warn_size_mm).
+    stale_timeout_s : float
+        Without data for this long the status is STALE, seconds (> 0).
+
+    """
+
+    warn_size_mm: float = 1.0
+    error_size_mm: float = 3.0
+    stale_timeout_s: float = 3.0
+
+    def __post_init__(self):
+        require_range('warn_size_mm', self.warn_size_mm, 0.0, 100.0, low_inclusive=False)
+        require_range('error_size_mm', self.error_size_mm, 0.0, 100.0, low_inclusive=False)
+        require_range('stale_timeout_s', self.stale_timeout_s, 0.0, 3600.0,
+                      low_inclusive=False)
+        if self.error_size_mm <= self.warn_size_mm:
+            raise ParameterError('error_size_mm', self.error_size_mm,
+                                 f'must be > warn_size_mm ({self.warn_size_mm:g})')
+
+
+@dataclass(frozen=True)
+class StatusData:
+    """
+    Contents of one ``DiagnosticStatus``.
+
+    Attributes
+    ----------
+    level : int
+        OK 0, WARN 1, ERROR 2, STALE 3 (the node converts to the message's byte constants).
+    name : str
+        ``"<node name>: <bearing id>"``.
+    message : str
+        Short human summary.
+    hardware_id : str
+        The monitored hardware.
+    values : tuple
+        ``(key, value)`` string pairs.
+
+    """
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: tuple = field(default_factory=tuple)
+
+    @property
+    def level_name(self):
+        """Return 'OK', 'WARN', 'ERROR' or 'STALE'."""
+        return LEVEL_NAMES.get(self.level, str(self.level))
+
+    def as_dict(self):
+        """Return the KeyValues as a dict."""
+        return dict(self.values)
+
+    def one_line(self):
+        """Return a readable single line: level, name, message and the main figures."""
+        values = self.as_dict()
+        figures = [f'{key}={values[key]}' for key in
+                   ('defect_size_mm', 'uncertainty_mm', 'shaft_rpm', 'chunks_lost', 'malformed')
+                   if values.get(key, '') != '']
+        return f'[{self.level_name:5}] {self.name}: {self.message}' + (
+            f' ({", ".join(figures)})' if figures else '')
+
+
+def status_name(node_name, bearing_id):
+    """Return the diagnostic_updater-style name ``"<node name>: <bearing id>"``."""
+    return f'{node_name}: {bearing_id}'
+
+
+def format_value(value):
+    """Format a KeyValue value: exact floats (``repr``), ``true``/``false``, '' for unknown."""
+    if value is None:
+        return ''
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return '' if math.isnan(value) else repr(value)
+    if hasattr(value, 'item') and not isinstance(value, str):
+        return format_value(value.item())
+    if isinstance(value, (list, tuple)):
+        return ','.join(format_value(item) for item in value)
+    return str(value)
+
+
+def parse_value(text):
+    """Inverse of :func:`format_value` for numbers and booleans (None for '')."""
+    if text == '':
+        return None
+    if text in ('true', 'false'):
+        return text == 'true'
+    try:
+        number = float(text)
+    except ValueError:
+        return text
+    return int(number) if number.is_integer() and '.' not in text and 'e' not in text else number
+
+
+def _number(value):
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(number) else number
+
+
+def classify(estimate, thresholds):
+    """
+    Return ``(level, message)`` for an estimate dict under the level rules.
+
+    Parameters
+    ----------
+    estimate : dict
+        ``Estimate.to_dict()``.
+    thresholds : DiagnosticThresholds
+        The level rules.
+
+    """
+    detected = bool(estimate.get('fault_detected'))
+    size = _number(estimate.get('defect_size_mm'))
+    uncertainty = _number(estimate.get('uncertainty_mm'))
+    beyond = bool(estimate.get('beyond_one_spacing'))
+    fault = str(estimate.get('fault_type') or 'outer-race')
+    fault = fault.replace('_', '-')
+    plus_minus = f' +/- {uncertainty:.2f}' if uncertainty is not None else ''
+    sized = f'{size:.2f}{plus_minus} mm' if size is not None else 'size unknown'
+    if beyond:
+        return ERROR, (f'{fault} defect longer than one element spacing ({sized} is aliased; '
+                       'the spall is at least one spacing long)')
+    if size is not None and size >= thresholds.error_size_mm:
+        return ERROR, f'{fault} defect {sized} (>= error {thresholds.error_size_mm:g} mm)'
+    if size is not None and size >= thresholds.warn_size_mm:
+        return WARN, f'{fault} defect {sized} (>= warn {thresholds.warn_size_mm:g} mm)'
+    if detected:
+        return WARN, f'{fault} defect detected, {sized}'
+    reason = str(estimate.get('message') or '').strip()
+    return OK, 'no defect detected' + (f' ({reason})' if reason else '')
+
+
+def stream_summary(counters):
+    """Return a short text of the stream problems in a counters dict ('' when none)."""
+    if not counters:
+        return ''
+    parts = [f'{counters[key]} {key.replace("_", " ")}' for key in
+             ('chunks_lost', 'duplicates', 'out_of_order', 'fs_changes', 'restarts')
+             if counters.get(key)]
+    if counters.get('malformed'):
+        last = counters.get('last_malformed', '').split(':')[0]
+        parts.append(f'{counters["malformed"]} malformed (last: {last})')
+    return ', '.join(parts)
+
+
+def stream_values(counters):
+    """Return the KeyValues of a :meth:`StreamCounters.as_dict` dict."""
+    if not counters:
+        return []
+    values = [(key, format_value(counters.get(key, 0))) for key in STREAM_KEYS]
+    reasons = counters.get('malformed_by_reason') or {}
+    values.append(('malformed_reasons', ','.join(f'{reason}={count}' for reason, count
+                                                 in sorted(reasons.items()))))
+    values.append(('last_malformed', counters.get('last_malformed', '')))
+    return values
+
+
+def estimate_values(estimate, thresholds):
+    """Return the KeyValues of an estimate dict (units in the keys)."""
+    values = [(key, format_value(estimate.get(key))) for key in ESTIMATE_KEYS]
+    shaft_hz = _number(estimate.get('shaft_hz'))
+    values.append(('shaft_rpm', format_value(None if shaft_hz is None else shaft_hz * 60.0)))
+    values.append(('warn_size_mm', format_value(float(thresholds.warn_size_mm))))
+    values.append(('error_size_mm', format_value(float(thresholds.error_size_mm))))
+    values.append(('estimator_message', str(estimate.get('message') or '')))
+    return values
+
+
+class BearingMonitor:
+    """
+    The diagnostic_updater equivalent for one monitored bearing.
+
+    Call :meth:`data_received` for each valid chunk, :meth:`estimate_ready` for each estimate
+    and :meth:`status` about once a second to get the status to publish.
+
+    Parameters
+    ----------
+    name : str
+        Status name (see :func:`status_name`).
+    hardware_id : str
+        Hardware id of the status.
+    thresholds : DiagnosticThresholds
+        Level rules.
+    start_time_s : float
+        Monotonic time the node started, seconds.
+
+    """
+
+    def __init__(self, name, hardware_id, thresholds, start_time_s):
+        self.name = name
+        self.hardware_id = hardware_id
+        self.thresholds = thresholds
+        self.start_time_s = start_time_s
+        self.last_data_s = None
+        self.estimate = None
+        self.estimate_info = {}
+        self.estimate_time_s = None
+
+    def data_received(self, now_s):
+        """Record that valid data arrived at ``now_s`` (monotonic seconds)."""
+        self.last_data_s = now_s
+
+    def estimate_ready(self, estimate, now_s, info=None):
+        """
+        Store the newest estimate.
+
+        ``info`` holds extra KeyValues about the window it came from (``window_s``,
+        ``first_sequence``, ``last_sequence``, ``estimate_time_ms``...).
+        """
+        self.estimate = dict(estimate)
+        self.estimate_info = dict(info or {})
+        self.estimate_time_s = now_s
+
+    def status(self, now_s, counters=None, filled_s=None, window_s=None):
+        """
+        Return the :class:`StatusData` to publish now.
+
+        Parameters
+        ----------
+        now_s : float
+            Monotonic time, seconds.
+        counters : dict or None
+            :meth:`StreamCounters.as_dict` of the chunk stream.
+        filled_s, window_s : float or None
+            Contiguous data held and window length, seconds (for "collecting data").
+
+        """
+        timeout = self.thresholds.stale_timeout_s
+        values = []
+        if self.estimate is not None:
+            values += estimate_values(self.estimate, self.thresholds)
+            values += [(key, format_value(value)) for key, value in self.estimate_info.items()]
+            values.append(('estimate_age_s', format_value(now_s - self.estimate_time_s)))
+        if filled_s is not None:
+            values.append(('data_held_s', format_value(float(filled_s))))
+        if window_s is not None:
+            values.append(('window_s', format_value(float(window_s))))
+        values += stream_values(counters)
+        values.append(('stale_timeout_s', format_value(float(timeout))))
+        if self.last_data_s is None:
+            waited = now_s - self.start_time_s
+            if waited < timeout:
+                level, message = OK, STARTING_UP
+            else:
+                level, message = STALE, f'no vibration data received in {waited:.1f} s'
+        elif now_s - self.last_data_s >= timeout:
+            level = STALE
+            message = (f'no vibration data for {now_s - self.last_data_s:.1f} s '
+                       f'(stale_timeout_s {timeout:g})')
+        elif self.estimate is None:
+            level = OK
+            message = 'collecting data'
+            if filled_s is not None and window_s:
+                message += f': {filled_s:.2f} of {window_s:.2f} s'
+        else:
+            level, message = classify(self.estimate, self.thresholds)
+        if self.last_data_s is not None:
+            values.append(('data_age_s', format_value(now_s - self.last_data_s)))
+        summary = stream_summary(counters)
+        if summary and level != STALE:
+            message += f'; stream: {summary}'
+        return StatusData(level=level, name=self.name, message=message,
+                          hardware_id=self.hardware_id, values=tuple(values))

@@ -1,0 +1,83 @@
+"""Estimate -> DiagnosticStatus contents: levels, names, KeyValues, the updater's life cycle."""
+
+from bearing_health import diagnostics
+from bearing_health.diagnostics import (BearingMonitor, classify, DiagnosticThresholds,
+                                        ERROR, OK, STALE, WARN)
+from bearing_health.errors import ParameterError
+import pytest
+
+RULES = DiagnosticThresholds(warn_size_mm=1.0, error_size_mm=3.0, stale_timeout_s=2.0)
+
+
+def estimate(**changes):
+    base = {'fault_detected': True, 'fault_type': 'outer_race', 'shaft_hz': 30.0,
+            'bpfo_hz': 107.5, 'detection_confidence': 0.97, 'defect_size_mm': 2.04,
+            'defect_size_mm_baseline': 1.7, 'uncertainty_mm': 0.12,
+            'beyond_one_spacing': False, 'passes_used': 98, 'message': 'ok'}
+    base.update(changes)
+    return base
+
+
+@pytest.mark.parametrize('changes, level', [
+    ({'fault_detected': False, 'defect_size_mm': None}, OK),
+    ({'fault_detected': False, 'defect_size_mm': 0.3}, OK),
+    ({'defect_size_mm': 0.5}, WARN),
+    ({'defect_size_mm': None}, WARN),
+    ({'defect_size_mm': 1.0}, WARN),
+    ({'defect_size_mm': 2.99}, WARN),
+    ({'defect_size_mm': 3.0}, ERROR),
+    ({'defect_size_mm': 1.5, 'beyond_one_spacing': True}, ERROR),
+    ({'fault_detected': False, 'defect_size_mm': 1.2}, WARN),
+])
+def test_levels(changes, level):
+    assert classify(estimate(**changes), RULES)[0] == level
+
+
+def test_thresholds_are_validated():
+    with pytest.raises(ParameterError, match='error_size_mm'):
+        DiagnosticThresholds(warn_size_mm=2.0, error_size_mm=1.0)
+    with pytest.raises(ParameterError, match='stale_timeout_s'):
+        DiagnosticThresholds(stale_timeout_s=0.0)
+
+
+def test_monitor_life_cycle():
+    name = diagnostics.status_name('defect_estimator', 'motor3_de')
+    monitor = BearingMonitor(name, 'sensor 0', RULES, start_time_s=100.0)
+    first = monitor.status(100.1)
+    assert first.level == OK and first.message == diagnostics.STARTING_UP
+    assert first.name == 'defect_estimator: motor3_de' and first.hardware_id == 'sensor 0'
+    assert monitor.status(102.5).level == STALE
+    monitor.data_received(103.0)
+    collecting = monitor.status(103.1, filled_s=0.4, window_s=1.0)
+    assert collecting.level == OK and '0.40 of 1.00 s' in collecting.message
+    counters = {'chunks_received': 12, 'chunks_lost': 2, 'malformed': 1,
+                'malformed_by_reason': {'non_finite': 1},
+                'last_malformed': 'non_finite: 3 of 4096 samples are NaN or infinite'}
+    monitor.estimate_ready(estimate(), 103.5, {'last_sequence': 11, 'window_s': 1.0})
+    status = monitor.status(104.0, counters=counters)
+    assert status.level == WARN and '2.04 +/- 0.12 mm' in status.message
+    assert '2 chunks lost' in status.message and 'non_finite' in status.message
+    values = status.as_dict()
+    assert float(values['defect_size_mm']) == 2.04
+    assert float(values['shaft_rpm']) == pytest.approx(1800.0)
+    assert values['beyond_one_spacing'] == 'false' and values['fault_detected'] == 'true'
+    assert values['chunks_lost'] == '2' and values['malformed_reasons'] == 'non_finite=1'
+    assert values['last_sequence'] == '11'
+    assert all(isinstance(key, str) and isinstance(value, str) for key, value in status.values)
+    assert monitor.status(106.0).level == STALE
+    assert 'defect_size_mm' in monitor.status(106.0).as_dict()
+
+
+def test_value_formatting_round_trips():
+    for value in (2.0401234567891234, 0.1, 1e-12, 17, True, False):
+        assert diagnostics.parse_value(diagnostics.format_value(value)) == value
+    assert diagnostics.format_value(float('nan')) == ''
+    assert diagnostics.parse_value('') is None
+
+
+def test_one_line_is_readable():
+    monitor = BearingMonitor('est: b', 'hw', RULES, 0.0)
+    monitor.data_received(0.5)
+    monitor.estimate_ready(estimate(defect_size_mm=3.4), 0.6)
+    line = monitor.status(1.0).one_line()
+    assert line.startswith('[ERROR] est: b:') and 'defect_size_mm=3.4' in line
