@@ -1,0 +1,280 @@
+"""
+Outer-race defect detection and size estimation from one vibration recording.
+
+``estimate_recording`` chains the plain steps of physics.md C: signal checks, shaft speed,
+AR pre-whitening, kurtogram band, squared-envelope spectrum, fault-family decision
+(:mod:`bearing_health.detection`), per-pass entry/exit events (:mod:`bearing_health.events`),
+baseline and path-corrected size with uncertainty and the one-spacing aliasing decision
+(:mod:`bearing_health.sizing`). It never raises on a bad signal: the result says
+``fault_detected = False`` and why, in ``message``.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+from bearing_health import detection as det
+from bearing_health import events as ev
+from bearing_health import signal as sig
+from bearing_health import sizing
+from bearing_health.bearing import fault_frequencies, preset
+from bearing_health.errors import BearingHealthError, ParameterError, SignalError
+import numpy as np
+
+LEVEL_OK = 'OK'
+LEVEL_WARN = 'WARN'
+LEVEL_ERROR = 'ERROR'
+DEFAULT_LOAD_N = 1000.0
+
+
+@dataclass(frozen=True)
+class EstimatorOptions:
+    """
+    Options of :func:`estimate_recording` (units in the names).
+
+    ``speed_tolerance``: fraction searched around the given shaft speed for the fault lines.
+    ``error_size_mm``: a detected defect at least this long raises the level to ERROR.
+    ``entry_marker``: what the detected entry pulse marks ('completion' of the de-stress, or
+    'onset'). ``depth_mm``: known spall depth (caps the drop); None = unknown.
+    ``defect_angle_from_load_deg``: assumed spall position from the load-zone centre.
+    ``max_analysis_s``: longest stretch analysed (the first part of the recording).
+    """
+
+    speed_tolerance: float = 0.01
+    error_size_mm: float = 3.0
+    entry_marker: str = 'completion'
+    depth_mm: float = None
+    defect_angle_from_load_deg: float = 0.0
+    max_analysis_s: float = 10.0
+    min_passes: int = ev.MIN_PASSES
+    detection_threshold_db: float = det.DETECTION_THRESHOLD_DB + 4.0
+    default_load_n: float = DEFAULT_LOAD_N
+    size_events: bool = True
+
+
+@dataclass
+class Estimate:
+    """
+    Result of :func:`estimate_recording` (lengths in mm, angles in degrees, frequencies in Hz).
+
+    ``to_dict()`` gives the issue-7 JSON keys. NaN stands for "not available".
+    """
+
+    fault_detected: bool = False
+    fault_type: str = det.NONE
+    shaft_hz: float = float('nan')
+    bpfo_hz: float = float('nan')
+    detection_confidence: float = 0.0
+    defect_size_mm: float = float('nan')
+    defect_size_mm_baseline: float = float('nan')
+    uncertainty_mm: float = float('nan')
+    entry_exit_angle_deg: float = float('nan')
+    defect_angle_deg: float = float('nan')
+    element_spacing_deg: float = float('nan')
+    beyond_one_spacing: bool = False
+    passes_used: int = 0
+    level: str = LEVEL_OK
+    message: str = ''
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self):
+        """Plain JSON-friendly dict (NaN becomes None)."""
+        out = {}
+        for key in ('fault_detected', 'fault_type', 'shaft_hz', 'bpfo_hz',
+                    'detection_confidence', 'defect_size_mm', 'defect_size_mm_baseline',
+                    'uncertainty_mm', 'entry_exit_angle_deg', 'defect_angle_deg',
+                    'element_spacing_deg', 'beyond_one_spacing', 'passes_used', 'level',
+                    'message'):
+            out[key] = _clean(getattr(self, key))
+        for key, value in self.extra.items():
+            out[key] = _clean(value)
+        return out
+
+
+def _clean(value):
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _options(options):
+    known = set(EstimatorOptions.__dataclass_fields__)
+    unknown = set(options) - known
+    if unknown:
+        raise ParameterError('options', sorted(unknown), f'known options: {sorted(known)}')
+    return EstimatorOptions(**options)
+
+
+def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, **options):
+    """
+    Detect an outer-race defect in ``recording`` and estimate its length.
+
+    Parameters
+    ----------
+    recording : Recording
+        One vibration channel with its sample rate (and, when known, speed, load, bearing).
+    bearing : BearingGeometry, optional
+        Overrides ``recording.bearing`` (default: the 6205 preset, said in ``message``).
+    shaft_hz : float, optional
+        Shaft speed, hertz; overrides the recording's. Estimated from the signal when neither
+        gives it. The fault lines are searched within +-``speed_tolerance`` of it.
+    load_n : float, optional
+        Radial load, newtons, for the path correction; overrides the recording's (default
+        ``default_load_n``, said in ``message``).
+    **options
+        Fields of :class:`EstimatorOptions`.
+
+    Returns
+    -------
+    Estimate
+        Never raises for a bad signal (``fault_detected`` False, reason in ``message``);
+        raises :class:`ParameterError` for bad arguments.
+
+    """
+    opt = _options(options)
+    notes = []
+    if bearing is None:
+        bearing = recording.bearing
+    if bearing is None:
+        bearing = preset('6205')
+        notes.append('bearing unknown: 6205 assumed')
+    result = Estimate(element_spacing_deg=bearing.element_spacing_deg)
+    try:
+        return _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result)
+    except BearingHealthError as error:
+        if isinstance(error, ParameterError) and not isinstance(error, SignalError):
+            raise
+        result.fault_detected = False
+        result.level = LEVEL_ERROR
+        result.message = '; '.join(notes + [f'cannot analyse: {error}'])
+        return result
+
+
+def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
+    fs = recording.fs_hz
+    if fs is None:
+        raise SignalError('sample rate unknown: give fs_hz (--fs)')
+    fs = float(fs)
+    x = sig.check_signal(recording.signal, fs)
+    max_n = int(opt.max_analysis_s * fs)
+    if x.size > max_n:
+        x = x[:max_n]
+    if shaft_hz is None:
+        shaft_hz = recording.shaft_hz
+    if shaft_hz is None:
+        shaft_hz, score = sig.estimate_shaft_hz(x, fs)
+        notes.append(f'shaft speed estimated from the signal ({shaft_hz:.2f} Hz, '
+                     f'{score:.0f} dB)')
+    shaft_hz = float(shaft_hz)
+    if not (shaft_hz > 0 and math.isfinite(shaft_hz)):
+        raise ParameterError('shaft_hz', shaft_hz, 'must be a positive number')
+    ff = fault_frequencies(bearing, shaft_hz)
+    result.shaft_hz = shaft_hz
+    result.bpfo_hz = ff.bpfo_hz
+    if x.size / fs < 8.0 / ff.bpfo_hz:
+        raise SignalError(f'recording is {x.size / fs:.3g} s long: need at least 8 ball passes '
+                          f'({8.0 / ff.bpfo_hz:.3g} s)')
+    nyquist_needed = 6.0 * ff.bpfi_hz
+    if 0.5 * fs < nyquist_needed:
+        raise SignalError(f'sample rate {fs:g} Hz is too low for the fault lines '
+                          f'(need > {2 * nyquist_needed:.0f} Hz)')
+    whitened, ar = sig.whiten(x)
+    max_env_hz = min(0.5 * fs, 5.0 * ff.bpfi_hz + 2 * shaft_hz)
+    kurt = sig.fast_kurtogram(whitened, fs, max_level=6, min_hz=max(2 * max_env_hz, 0.0))
+    decisions = []
+    for band in (kurt.band_hz, None):
+        env = sig.squared_envelope(whitened, fs, band)
+        freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
+        decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
+                                           threshold_db=opt.detection_threshold_db), band))
+    decision, band = max(decisions, key=lambda d: max(s.score_db for s in d[0].scores.values()))
+    result.detection_confidence = decision.confidence
+    result.fault_type = decision.fault_type
+    result.extra = {'ar_order': ar.order, 'kurtogram_band_hz': list(kurt.band_hz),
+                    'kurtosis': kurt.best_kurtosis,
+                    'family_scores_db': {k: v.score_db for k, v in decision.scores.items()},
+                    'load_n': None, 'defect_size_mm_corrected_short': None}
+    if decision.fault_type != det.OUTER_RACE:
+        result.fault_detected = decision.fault_type != det.NONE
+        if decision.fault_type == det.NONE:
+            result.level = LEVEL_OK
+            notes.append('no bearing fault signature in the envelope spectrum')
+        else:
+            result.level = LEVEL_WARN
+            notes.append(f'{decision.fault_type.replace("_", " ")} signature at '
+                         f'{decision.fundamental_hz:.2f} Hz: not an outer-race defect, '
+                         f'not sized')
+        result.message = '; '.join(notes)
+        return result
+    result.fault_detected = True
+    result.level = LEVEL_WARN
+    bpfo = decision.fundamental_hz
+    result.bpfo_hz = bpfo
+    # Operating speed as the cage sees it (slip included): from the located BPFO.
+    shaft_eff = shaft_hz * bpfo / ff.bpfo_hz
+    result.extra['bpfo_kinematic_hz'] = ff.bpfo_hz
+    notes.append(f'outer-race fault: BPFO {bpfo:.2f} Hz ({100 * (bpfo / ff.bpfo_hz - 1):+.2f} % '
+                 f'of kinematic)')
+    if not opt.size_events:
+        result.message = '; '.join(notes)
+        return result
+    try:
+        events = ev.detect_events(x, fs, 1.0 / bpfo, ev.EventOptions(min_passes=opt.min_passes),
+                                  whitened=whitened)
+    except SignalError as error:
+        notes.append(f'size not estimated: {error}')
+        result.message = '; '.join(notes)
+        return result
+    if load_n is None:
+        load_n = recording.load_n
+    if load_n is None:
+        load_n = opt.default_load_n
+        notes.append(f'load unknown: {load_n:g} N assumed for the path correction')
+    load_n = float(load_n)
+    result.extra['load_n'] = load_n
+    defl = sizing.operating_deflections(bearing, load_n,
+                                        math.radians(opt.defect_angle_from_load_deg))
+    depth = None if opt.depth_mm is None else opt.depth_mm * 1e-3
+    features = sizing.aliasing_features(events, bearing, shaft_eff) if hasattr(
+        sizing, 'aliasing_features') else {}
+    aliasing = sizing.aliasing_decision(features)
+    size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
+                                events.passes_used, opt.entry_marker, depth,
+                                math.radians(opt.defect_angle_from_load_deg), aliasing,
+                                1.0 / fs)
+    result.passes_used = events.passes_used
+    result.entry_exit_angle_deg = math.degrees(size.gap_angle_rad)
+    result.defect_size_mm = size.reported_m * 1e3
+    result.defect_size_mm_baseline = size.reported_baseline_m * 1e3
+    result.uncertainty_mm = size.uncertainty_m * 1e3
+    result.defect_angle_deg = math.degrees(size.reported_m / bearing.outer_race_radius_m)
+    result.beyond_one_spacing = size.beyond_one_spacing
+    result.extra.update({
+        'defect_size_mm_corrected_short': size.corrected_m * 1e3,
+        'defect_size_mm_corrected_long': size.corrected_unaliased_m * 1e3,
+        'aliasing_score': size.aliasing_score,
+        'gap_ms': events.gap_s * 1e3, 'gap_spread_ms': events.gap_spread_s * 1e3,
+        'passes_expected': events.passes_expected,
+        'impact_band_hz': list(events.impact_band_hz),
+        'entry_snr': events.diagnostics.get('entry_snr'),
+        'exit_shortfall_deg': math.degrees(size.correction.exit_shortfall_rad),
+        'entry_pivot_deg': math.degrees(size.correction.entry_pivot_rad),
+    })
+    if events.diagnostics.get('entry_snr', 0.0) < 3.0:
+        notes.append('entry events weak: size uncertain')
+        result.uncertainty_mm = max(result.uncertainty_mm, 0.5 * result.defect_size_mm)
+    if result.defect_size_mm >= opt.error_size_mm:
+        result.level = LEVEL_ERROR
+    notes.append(f'size {result.defect_size_mm:.2f} +- {result.uncertainty_mm:.2f} mm '
+                 f'(baseline {result.defect_size_mm_baseline:.2f} mm) from '
+                 f'{events.passes_used} passes')
+    result.message = '; '.join(notes)
+    return result

@@ -1,0 +1,321 @@
+# noqa: A005 (the module name is the project layout's; it is never imported bare)
+"""
+Signal processing for bearing diagnostics: checks, pre-whitening, band selection, envelopes.
+
+Pipeline of physics.md C1 (Randall & Antoni 2011, MSSP 25; Sawalhi & Randall 2008):
+AR pre-whitening (linear-prediction residual, order by AIC), spectral-kurtosis band selection
+(Antoni's fast kurtogram, 1/3-binary tree computed in the frequency domain), the squared envelope
+via the inverse FFT of the one-sided band spectrum ("Modern envelope analysis"), the
+squared-envelope spectrum, angular resampling (order tracking) and shaft-speed estimation.
+Functions take arrays and a sample rate (hertz) and return arrays; no hidden state.
+"""
+
+from dataclasses import dataclass
+import math
+
+from bearing_health.errors import SignalError
+import numpy as np
+from scipy import signal as sps
+
+MIN_SAMPLES = 256
+
+
+def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
+    """
+    Validate a 1-D vibration signal; return it as float64 or raise :class:`SignalError`.
+
+    Rejects: non-finite samples, too few samples, a constant signal, and a clipped signal
+    (more than ``clip_fraction`` of the samples sitting on the extreme values).
+    """
+    x = np.asarray(samples, dtype=np.float64).reshape(-1)
+    if fs_hz is None or not np.isfinite(fs_hz) or fs_hz <= 0:
+        raise SignalError(f'fs_hz = {fs_hz!r}: the sample rate must be a positive number')
+    if x.size < min_samples:
+        raise SignalError(f'signal has {x.size} samples: need at least {min_samples}')
+    bad = ~np.isfinite(x)
+    if bad.any():
+        raise SignalError(f'signal has {int(bad.sum())} non-finite samples (NaN/inf)')
+    spread = float(np.ptp(x))
+    if spread <= 1e-12 * max(1.0, float(np.abs(x).max())):
+        raise SignalError('signal is constant: nothing to analyse')
+    top, bottom = x.max(), x.min()
+    tol = 1e-9 * spread
+    at_rails = np.count_nonzero(x >= top - tol) + np.count_nonzero(x <= bottom + tol)
+    if at_rails > max(4, clip_fraction * x.size):
+        raise SignalError(f'signal looks clipped: {at_rails} samples sit on its extreme values')
+    return x
+
+
+# --- AR pre-whitening ---------------------------------------------------------------------
+
+def autocorrelation(x, max_lag):
+    """Biased autocorrelation r[0..max_lag] of a mean-removed signal (FFT method)."""
+    x = np.asarray(x, dtype=np.float64) - np.mean(x)
+    n = x.size
+    nfft = 1 << int(math.ceil(math.log2(2 * n - 1)))
+    spectrum = np.fft.rfft(x, nfft)
+    r = np.fft.irfft(spectrum * np.conj(spectrum), nfft)[:max_lag + 1]
+    return r / n
+
+
+def levinson(r, order):
+    """
+    Levinson-Durbin recursion.
+
+    Return ``(a, errors)``: the prediction-error filter of the highest order
+    ``a = [1, a1..ap]`` and the prediction-error power for every order 0..p.
+    """
+    a = np.zeros(order + 1)
+    a[0] = 1.0
+    errors = np.empty(order + 1)
+    err = float(r[0])
+    errors[0] = err
+    filters = [a.copy()]
+    for k in range(1, order + 1):
+        acc = r[k] + np.dot(a[1:k], r[k - 1:0:-1])
+        refl = -acc / err if err > 0 else 0.0
+        prev = a.copy()
+        a[1:k] = prev[1:k] + refl * prev[k - 1:0:-1]
+        a[k] = refl
+        err *= (1.0 - refl * refl)
+        errors[k] = max(err, 1e-300)
+        filters.append(a.copy())
+    return filters, errors
+
+
+@dataclass(frozen=True)
+class ARModel:
+    """An autoregressive model: prediction-error filter ``coefficients`` (a0 = 1) and its order."""
+
+    coefficients: np.ndarray
+    order: int
+    residual_power: float
+
+
+def fit_ar(x, max_order=64):
+    """
+    Fit an AR model by Yule-Walker / Levinson, choosing the order by AIC (N ln E_p + 2 p).
+
+    The AIC order selection follows the AR-inverse-filtration sizing paper (physics.md C1.2).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    max_order = int(max(1, min(max_order, x.size // 8)))
+    r = autocorrelation(x, max_order)
+    filters, errors = levinson(r, max_order)
+    n = x.size
+    aic = n * np.log(errors / errors[0]) + 2.0 * np.arange(max_order + 1)
+    order = int(np.argmin(aic))
+    return ARModel(filters[order], order, float(errors[order]))
+
+
+def whiten(x, model=None, max_order=64):
+    """Return the AR linear-prediction residual of ``x`` (pre-whitened signal) and the model."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x - np.mean(x)
+    if model is None:
+        model = fit_ar(x, max_order)
+    residual = sps.lfilter(model.coefficients, [1.0], x)
+    # The first `order` samples lack history; zero them so they cannot look like events.
+    residual[:model.order] = 0.0
+    return residual, model
+
+
+# --- spectral kurtosis / fast kurtogram ---------------------------------------------------
+
+@dataclass(frozen=True)
+class Kurtogram:
+    """
+    Spectral kurtosis over a 1/3-binary tree of bands (Antoni 2007, fast kurtogram).
+
+    ``levels`` (float, 0, 1, 1.6, 2, 2.6...), ``kurtosis`` (list of arrays per level),
+    and the chosen band ``centre_hz``, ``bandwidth_hz``, ``best_kurtosis``.
+    """
+
+    levels: tuple
+    kurtosis: tuple
+    centre_hz: float
+    bandwidth_hz: float
+    best_kurtosis: float
+
+    @property
+    def band_hz(self):
+        """Chosen band (low, high), hertz."""
+        return (self.centre_hz - 0.5 * self.bandwidth_hz, self.centre_hz + 0.5 * self.bandwidth_hz)
+
+
+def _band_kurtosis(spectrum, lo_bin, hi_bin):
+    band = spectrum[lo_bin:hi_bin]
+    if band.size < 8:
+        return -np.inf
+    c = np.fft.ifft(band)
+    p = np.abs(c) ** 2
+    m2 = p.mean()
+    if m2 <= 0:
+        return -np.inf
+    return float((p * p).mean() / (m2 * m2) - 2.0)
+
+
+def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None):
+    """
+    Compute the spectral kurtosis of the complex envelope in a 1/3-binary tree of bands.
+
+    Each band's complex envelope is the inverse FFT of its slice of the one-sided spectrum
+    (decimated, so the whole tree costs about ``levels`` FFTs of the signal). The kurtosis of a
+    complex envelope is E|c|^4 / (E|c|^2)^2 - 2 (0 for Gaussian noise). Bands outside
+    ``[min_hz, max_hz]`` are skipped. Returns a :class:`Kurtogram`.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    spectrum = np.fft.rfft(x - x.mean())
+    nyq = 0.5 * fs_hz
+    max_hz = nyq if max_hz is None else min(max_hz, nyq)
+    hz_per_bin = fs_hz / n
+    levels, results = [], []
+    best = (-np.inf, 0.5 * nyq, nyq)
+    for level in range(0, max_level + 1):
+        for divisions, label in ((2 ** level, float(level)),
+                                 (3 * 2 ** (level - 1), level + 0.6)):
+            if divisions < 1 or (label != level and level == 0):
+                continue
+            width = nyq / divisions
+            if width / hz_per_bin < 16:
+                continue
+            values = np.full(divisions, -np.inf)
+            for k in range(divisions):
+                lo, hi = k * width, (k + 1) * width
+                if hi <= min_hz or lo >= max_hz:
+                    continue
+                lo_bin = int(round(lo / hz_per_bin))
+                hi_bin = int(round(hi / hz_per_bin))
+                values[k] = _band_kurtosis(spectrum, lo_bin, hi_bin)
+                if values[k] > best[0]:
+                    best = (values[k], 0.5 * (lo + hi), width)
+            levels.append(label)
+            results.append(values)
+    return Kurtogram(tuple(levels), tuple(results), float(best[1]), float(best[2]),
+                     float(best[0]))
+
+
+# --- envelopes ------------------------------------------------------------------------------
+
+def analytic_band(x, fs_hz, band_hz=None, spectrum=None):
+    """
+    Return the complex analytic signal of ``x`` restricted to ``band_hz`` at the full rate.
+
+    Built as the inverse FFT of the one-sided spectrum inside the band (Randall, "Modern
+    envelope analysis"); ``band_hz=None`` keeps all positive frequencies.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    if spectrum is None:
+        spectrum = np.fft.fft(x - x.mean())
+    freqs = np.fft.fftfreq(n, 1.0 / fs_hz)
+    lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
+    mask = (freqs > max(lo, 0.0)) & (freqs <= hi)
+    one_sided = np.where(mask, 2.0 * spectrum, 0.0)
+    return np.fft.ifft(one_sided)
+
+
+def squared_envelope(x, fs_hz, band_hz=None):
+    """Squared envelope |analytic band signal|^2 of ``x`` at the full sample rate."""
+    return np.abs(analytic_band(x, fs_hz, band_hz)) ** 2
+
+
+def envelope_spectrum(envelope, fs_hz, max_hz=None, window=True):
+    """
+    Amplitude spectrum of a (squared) envelope with its mean removed.
+
+    Returns ``(freqs_hz, amplitude)`` up to ``max_hz``.
+    """
+    e = np.asarray(envelope, dtype=np.float64)
+    e = e - e.mean()
+    if window:
+        w = np.hanning(e.size)
+        amp = np.abs(np.fft.rfft(e * w)) * 2.0 / w.sum()
+    else:
+        amp = np.abs(np.fft.rfft(e)) * 2.0 / e.size
+    freqs = np.fft.rfftfreq(e.size, 1.0 / fs_hz)
+    if max_hz is not None:
+        keep = freqs <= max_hz
+        freqs, amp = freqs[keep], amp[keep]
+    return freqs, amp
+
+
+def lowpass(x, fs_hz, cutoff_hz, order=4):
+    """Zero-phase Butterworth low-pass (second-order sections)."""
+    cutoff = min(cutoff_hz, 0.45 * fs_hz)
+    sos = sps.butter(order, cutoff, btype='low', fs=fs_hz, output='sos')
+    return sps.sosfiltfilt(sos, x)
+
+
+def bandpass(x, fs_hz, low_hz, high_hz, order=4):
+    """Zero-phase Butterworth band-pass (second-order sections)."""
+    high = min(high_hz, 0.45 * fs_hz)
+    low = max(low_hz, 1e-3 * fs_hz)
+    sos = sps.butter(order, [low, high], btype='band', fs=fs_hz, output='sos')
+    return sps.sosfiltfilt(sos, x)
+
+
+# --- order tracking and speed -----------------------------------------------------------------
+
+def phase_from_speed(shaft_hz, fs_hz, n_samples=None):
+    """Shaft angle (radians) at each sample from a constant or per-sample speed (hertz)."""
+    speed = np.asarray(shaft_hz, dtype=np.float64)
+    if speed.ndim == 0:
+        return 2.0 * math.pi * float(speed) * np.arange(int(n_samples)) / fs_hz
+    return 2.0 * math.pi * np.concatenate(([0.0], np.cumsum(speed[:-1]))) / fs_hz
+
+
+def angular_resample(x, phase_rad, samples_per_rev):
+    """
+    Resample ``x`` (sampled at uniform time) to uniform shaft angle (order tracking).
+
+    ``phase_rad`` is the monotonic shaft angle at each sample; returns ``(angles_rad, values)``
+    with ``samples_per_rev`` samples per revolution (cubic interpolation).
+    """
+    from scipy.interpolate import CubicSpline
+    phase = np.asarray(phase_rad, dtype=np.float64)
+    if np.any(np.diff(phase) <= 0):
+        raise SignalError('phase_rad must increase monotonically for order tracking')
+    step = 2.0 * math.pi / samples_per_rev
+    angles = np.arange(phase[0], phase[-1], step)
+    return angles, CubicSpline(phase, np.asarray(x, dtype=np.float64))(angles)
+
+
+def estimate_shaft_hz(x, fs_hz, nominal_hz=None, search_fraction=0.05, n_harmonics=4,
+                      low_hz=3.0, high_hz=200.0):
+    """
+    Estimate the shaft speed (hertz) from the 1x..n x harmonics in the raw spectrum.
+
+    With ``nominal_hz`` the search is limited to +-``search_fraction`` around it, otherwise
+    to ``[low_hz, high_hz]``. The score of a candidate f is the sum over harmonics of the
+    peak (log) amplitude within one bin of k f, relative to the local median (a harmonic-sum
+    detector). Returns ``(shaft_hz, score)``; the score (dB above background) says how clear
+    the shaft lines are (< 3 dB: unreliable).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    w = np.hanning(n)
+    amp = np.abs(np.fft.rfft((x - x.mean()) * w))
+    df = fs_hz / n
+    if nominal_hz:
+        lo, hi = nominal_hz * (1 - search_fraction), nominal_hz * (1 + search_fraction)
+    else:
+        lo, hi = low_hz, high_hz
+    lo = max(lo, 3.0 * df)
+    if hi <= lo:
+        return (nominal_hz, 0.0)
+    log_amp = np.log10(amp + 1e-300)
+    top_bin = int(min(amp.size - 2, (hi * n_harmonics * 1.1) / df))
+    background = sps.medfilt(log_amp[:top_bin + 2], 2 * max(3, int(2.0 / df) // 2) + 1)
+    rel = log_amp[:top_bin + 2] - background
+    candidates = np.arange(lo, hi, df / (2 * n_harmonics))
+    scores = np.zeros(candidates.size)
+    for k in range(1, n_harmonics + 1):
+        bins = np.rint(candidates * k / df).astype(int)
+        ok = bins + 1 < rel.size
+        b = np.clip(bins, 1, rel.size - 2)
+        local = np.maximum(np.maximum(rel[b - 1], rel[b]), rel[b + 1])
+        scores += np.where(ok, local, 0.0) / n_harmonics
+    best = int(np.argmax(scores))
+    return float(candidates[best]), float(20.0 * scores[best])

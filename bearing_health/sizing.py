@@ -1,0 +1,226 @@
+"""
+Outer-race defect size from the entry-to-exit event gap: baseline, path-corrected, aliasing.
+
+Baseline (physics.md C1.6, Sawalhi & Randall): L = Delta t * pi d BSF = Delta theta * R_o with
+Delta theta = omega_c Delta t the cage angle between the events.
+
+Corrected (physics.md A3, C2, reconstruction of Moazen-ahmadi's path / load methods): the
+element centre moves on a circle of radius rho = dm/2. It is de-stressed after pivoting over
+the entry corner by Delta_en = sqrt((2 r h_en - h_en^2) / (rho R_o)), h_en being the radial
+approach of the loaded element (inner + outer Hertz deflection + clearance share, from the
+quasi-static solution at the running load). It then flies under centrifugal force and gravity,
+h(s) = h_en + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c dm / 2), or is pushed out by the
+descending inner ring, h >= h_en + Delta_ir, whichever is further; and strikes the exit corner
+when the remaining angle is Delta_ex = sqrt((2 r h - h^2) / (rho R_o)), before its centre
+reaches the edge. The defect angle is theta_d = Delta theta + phi_marker + Delta_ex, where
+phi_marker = Delta_en when the entry event marks the end of the de-stress (the AR-whitened
+entry pulse sits where the Hertz load curve Q ~ (1 - (phi/Delta_en)^2)^n ends with an infinite
+slope change) and 0 when it marks its onset.
+
+Aliasing (physics.md D5): timing gives theta_d mod phi (phi = 2 pi / Z). The decision uses
+features timing cannot give; see :func:`aliasing_decision`.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+from bearing_health.bearing import cage_speed_rad_s
+from bearing_health.errors import ParameterError, require_range
+import numpy as np
+
+GRAVITY_M_S2 = 9.81
+ENTRY_MARKERS = ('completion', 'onset')
+
+
+@dataclass(frozen=True)
+class OperatingDeflections:
+    """
+    Quasi-static deflections the path model needs (metres, newtons).
+
+    ``approach_m``: radial approach of the most loaded element, inner + outer Hertz deflection
+    (its centre's radial offset from the unloaded position once it leaves the outer race).
+    ``inner_ring_extra_drop_m``: extra inner-ring descent along the load line while that element
+    is unloaded by the defect. ``max_element_load_n``: its load.
+    """
+
+    approach_m: float
+    inner_ring_extra_drop_m: float
+    max_element_load_n: float
+    source: str = 'quasistatic'
+
+
+def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
+    """
+    Deflections at a radial load from the quasi-static solver (physics.md D1, C2 "SHM").
+
+    The element on the defect (assumed at ``defect_centre_angle_rad`` from the load-zone
+    centre) carries Q_j with approach delta_j; with that element unloaded the inner ring descends
+    a further Delta_ir.
+    """
+    load_n = require_range('load_n', load_n, 0.0, 1e7, low_inclusive=False)
+    from bearing_health import quasistatic
+    from bearing_health.defect import OuterRaceDefect
+    intact = quasistatic.solve_equilibrium(bearing, load_n, cage_angle_rad=defect_centre_angle_rad)
+    j = int(np.argmin(np.abs(np.angle(np.exp(1j * (
+        intact.element_angles_rad - (-0.5 * math.pi + defect_centre_angle_rad)))))))
+    approach = float(intact.element_inner_approach_m[j] + intact.element_outer_approach_m[j])
+    approach = max(approach, 0.0)
+    # The same element inside a deep spall of one quarter spacing: the ring's extra descent.
+    length = 0.25 * bearing.element_spacing_rad * bearing.outer_race_radius_m
+    spall = OuterRaceDefect(length_m=length, depth_m=min(1e-3, 0.2 * bearing.element_radius_m),
+                            centre_angle_rad=defect_centre_angle_rad)
+    drop0 = -(intact.inner_ring_y_m)
+    try:
+        loaded = quasistatic.solve_equilibrium(bearing, load_n,
+                                               cage_angle_rad=defect_centre_angle_rad,
+                                               defect=spall,
+                                               initial_displacement_m=(intact.inner_ring_x_m,
+                                                                       intact.inner_ring_y_m))
+        extra = max(0.0, -(loaded.inner_ring_y_m) - drop0)
+    except Exception:  # noqa: B902 - a failed solve only loses the (small) ring-descent term
+        extra = 0.0
+    return OperatingDeflections(approach, extra, float(intact.element_loads_n[j]))
+
+
+def corner_angle_rad(bearing, h_m):
+    """Angle (rad) between centre and corner at contact for radial offset h: A3 Delta(h)."""
+    r = bearing.element_radius_m
+    h = min(max(h_m, 0.0), r)
+    rho = 0.5 * bearing.pitch_diameter_m
+    return math.sqrt(max(2.0 * r * h - h * h, 0.0) / (rho * bearing.outer_race_radius_m))
+
+
+@dataclass(frozen=True)
+class PathCorrection:
+    """The pieces of the corrected size (radians and metres)."""
+
+    entry_pivot_rad: float
+    exit_shortfall_rad: float
+    flight_m: float
+    drop_at_strike_m: float
+
+
+def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker='completion',
+                    depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0):
+    """
+    Return the :class:`PathCorrection` for a measured cage-angle gap (physics.md A3, C2).
+
+    ``extra_spacings`` adds whole element spacings to the flight (the aliased, longer reading).
+    ``depth_m`` (when known) caps the drop at the floor.
+    """
+    if entry_marker not in ENTRY_MARKERS:
+        raise ParameterError('entry_marker', entry_marker, f'one of {ENTRY_MARKERS}')
+    rho = 0.5 * bearing.pitch_diameter_m
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    v = omega_c * rho
+    h_en = deflections.approach_m
+    pivot = corner_angle_rad(bearing, h_en)
+    # Centre angle travelled in free flight between de-stress completion and strike.
+    phi_marker = pivot if entry_marker == 'completion' else 0.0
+    flight_rad = gap_angle_rad + extra_spacings * bearing.element_spacing_rad + phi_marker - pivot
+    s = max(flight_rad, 0.0) * rho
+    psi = -0.5 * math.pi + defect_centre_angle_rad
+    g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
+    h_free = h_en + s * s / bearing.pitch_diameter_m + 0.5 * g_radial * (s / v) ** 2
+    h_ring = h_en + deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
+    h = max(h_free, h_ring)
+    if depth_m is not None:
+        h = min(h, depth_m)
+    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), s, h)
+
+
+@dataclass
+class SizeEstimate:
+    """
+    Defect size from the event gap.
+
+    Lengths in metres on the outer raceway (at R_o = (dm + d)/2), angles in radians.
+    """
+
+    gap_angle_rad: float
+    baseline_m: float
+    corrected_m: float
+    uncertainty_m: float
+    baseline_unaliased_m: float
+    corrected_unaliased_m: float
+    beyond_one_spacing: bool
+    aliasing_score: float
+    correction: PathCorrection
+    details: dict = field(default_factory=dict)
+
+    @property
+    def reported_m(self):
+        """Corrected size with the aliasing decision applied, metres."""
+        return self.corrected_unaliased_m if self.beyond_one_spacing else self.corrected_m
+
+    @property
+    def reported_baseline_m(self):
+        """Baseline size with the aliasing decision applied, metres."""
+        return self.baseline_unaliased_m if self.beyond_one_spacing else self.baseline_m
+
+
+def baseline_size_m(bearing, gap_s, shaft_hz):
+    """Uncorrected size L = Delta t * pi d BSF = omega_c Delta t R_o, metres (C1.6)."""
+    return cage_speed_rad_s(bearing, shaft_hz) * gap_s * bearing.outer_race_radius_m
+
+
+def corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker='completion',
+                     depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0):
+    """Path-corrected size (metres) and its :class:`PathCorrection` (C2 theta_d formula)."""
+    gap_angle = cage_speed_rad_s(bearing, shaft_hz) * gap_s
+    corr = path_correction(bearing, gap_angle, shaft_hz, deflections, entry_marker, depth_m,
+                           defect_centre_angle_rad, extra_spacings)
+    theta = (gap_angle + extra_spacings * bearing.element_spacing_rad + corr.entry_pivot_rad
+             + corr.exit_shortfall_rad)
+    return theta * bearing.outer_race_radius_m, corr
+
+
+def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_used,
+                  entry_marker='completion', depth_m=None, defect_centre_angle_rad=0.0,
+                  aliasing=None, sample_period_s=None):
+    """
+    Baseline and corrected size with uncertainty and the aliasing decision.
+
+    ``aliasing`` is ``(beyond_one_spacing, score)`` from :func:`aliasing_decision` (None: not
+    beyond). The uncertainty combines the standard error of the mean gap, the timing resolution
+    (a quarter sample) and the spread of the correction over +-50 % of the deflection.
+    """
+    base = baseline_size_m(bearing, gap_s, shaft_hz)
+    corr_m, corr = corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker,
+                                    depth_m, defect_centre_angle_rad)
+    base_long = baseline_size_m(bearing, gap_s, shaft_hz) + (
+        bearing.element_spacing_rad * bearing.outer_race_radius_m)
+    long_m, _ = corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker, depth_m,
+                                 defect_centre_angle_rad, extra_spacings=1)
+    speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
+    sem_s = 1.2533 * gap_spread_s / math.sqrt(max(passes_used, 1))
+    resolution_s = 0.25 * (sample_period_s or 0.0)
+    lo = OperatingDeflections(0.5 * deflections.approach_m,
+                              0.5 * deflections.inner_ring_extra_drop_m,
+                              deflections.max_element_load_n)
+    hi = OperatingDeflections(1.5 * deflections.approach_m,
+                              1.5 * deflections.inner_ring_extra_drop_m,
+                              deflections.max_element_load_n)
+    model = 0.5 * abs(corrected_size_m(bearing, gap_s, shaft_hz, hi, entry_marker, depth_m,
+                                       defect_centre_angle_rad)[0]
+                      - corrected_size_m(bearing, gap_s, shaft_hz, lo, entry_marker, depth_m,
+                                         defect_centre_angle_rad)[0])
+    uncertainty = math.sqrt((speed * sem_s) ** 2 + (speed * resolution_s) ** 2 + model ** 2)
+    beyond, score = aliasing if aliasing is not None else (False, float('nan'))
+    return SizeEstimate(
+        gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * gap_s, baseline_m=base,
+        corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base_long,
+        corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
+        aliasing_score=float(score), correction=corr,
+        details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s})
+
+
+def aliasing_decision(features):
+    """
+    Decide whether the defect is longer than one element spacing (physics.md D5).
+
+    ``features`` is a dict of measured figures; returns ``(beyond_one_spacing, score)`` with
+    score > 0 favouring "beyond". Placeholder until the feature set is calibrated.
+    """
+    score = float(features.get('score', -1.0))
+    return score > 0.0, score
