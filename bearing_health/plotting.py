@@ -64,7 +64,7 @@ def save_png(fig, path, dpi=DEFAULT_DPI):
 
 
 def _repeats(start, end, low, high, period):
-    """Copies of [start, end] shifted by whole periods that overlap [low, high]."""
+    """Return the copies of [start, end] shifted by whole periods that overlap [low, high]."""
     if not period:
         return [(start, end)]
     first = math.floor((low - end) / period)
