@@ -16,7 +16,7 @@ from bearing_health import detection as det
 from bearing_health import events as ev
 from bearing_health import signal as sig
 from bearing_health import sizing
-from bearing_health.bearing import fault_frequencies, preset
+from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
 from bearing_health.errors import BearingHealthError, ParameterError, SignalError
 import numpy as np
 
@@ -268,8 +268,13 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         'exit_shortfall_deg': math.degrees(size.correction.exit_shortfall_rad),
         'entry_pivot_deg': math.degrees(size.correction.entry_pivot_rad),
     })
-    if events.diagnostics.get('entry_snr', 0.0) < 3.0:
-        notes.append('entry events weak: size uncertain')
+    # Odd and even passes must agree on the entry; their disagreement widens the uncertainty.
+    speed_mm_s = cage_speed_rad_s(bearing, shaft_eff) * bearing.outer_race_radius_m * 1e3
+    halves_mm = speed_mm_s * events.diagnostics.get('half_disagreement_s', 0.0)
+    result.uncertainty_mm = math.hypot(result.uncertainty_mm, halves_mm)
+    if events.diagnostics.get('entry_snr', 0.0) < 3.0 or not events.diagnostics.get(
+            'consistent', True):
+        notes.append('entry events weak or inconsistent between passes: size unreliable')
         result.uncertainty_mm = max(result.uncertainty_mm, 0.5 * result.defect_size_mm)
     if result.defect_size_mm >= opt.error_size_mm:
         result.level = LEVEL_ERROR

@@ -54,7 +54,7 @@ class PassEvents:
         Per-pass impact and entry times, seconds from the first sample (entry NaN where a pass
         gave no usable entry).
     gap_s : float
-        Aggregate entry-to-exit time (median over passes of the ensemble-refined gaps), seconds.
+        Aggregate entry-to-exit time read from the pass-aligned median envelope, seconds.
     gap_spread_s : float
         Robust spread (1.4826 MAD) of the per-pass gaps, seconds.
     ensemble_gap_s : float
@@ -194,6 +194,15 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if impacts.size < opt.min_passes:
         raise SignalError(f'found {impacts.size} impacts (expected about {expected}): '
                           f'need at least {opt.min_passes} passes')
+    # A real impact train is periodic and stands well above the envelope's noise (the largest
+    # of ~one period of Gaussian-noise envelope samples is only ~ln(period) times its mean).
+    ratio = np.diff(impacts) / period_n
+    periodic = np.abs(ratio - np.round(ratio)) < opt.pass_tolerance * np.maximum(
+        np.round(ratio), 1)
+    contrast = float(np.median(e_hi[np.rint(impacts).astype(int)]) / (np.median(e_hi) + 1e-300))
+    if periodic.mean() < 0.6 or contrast < 2.5 * math.log(period_n):
+        raise SignalError(f'no clear impact train at the pass period ({100 * periodic.mean():.0f}'
+                          f' % periodic intervals, impact contrast {contrast:.1f})')
     # Exit time = peak of the zero-phase impact envelope (symmetric about the impulse).
     exit_times = impacts / fs_hz
     # Ensemble of the low-band envelope aligned on each exit, normalised per pass.
@@ -215,12 +224,51 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                           f'{opt.min_passes}')
     rows = np.array(rows)
     ensemble = np.median(rows, axis=0)
+    # The exit pulse's own leading skirt: walk back from the exit while the ensemble falls.
+    i0 = int(np.searchsorted(offsets, 0))
+    tidy = _smooth(ensemble, 3)
+    i0 = max(0, i0 - guard_n) + int(np.argmax(tidy[max(0, i0 - guard_n):i0 + guard_n + 1]))
+    foot = i0
+    while foot > 0 and tidy[foot - 1] < tidy[foot]:
+        foot -= 1
+    # Exit marker: leading-edge half height of the exit pulse (the impact onset; the decay of
+    # the excited resonance only follows it).
+    half_level = 0.5 * (ensemble[i0] + ensemble[foot])
+    edge = i0
+    while edge > foot and ensemble[edge - 1] > half_level:
+        edge -= 1
+    if edge > 0 and ensemble[edge] != ensemble[edge - 1]:
+        exit_shift_n = offsets[edge] - (ensemble[edge] - half_level) / (
+            ensemble[edge] - ensemble[edge - 1])
+    else:
+        exit_shift_n = float(offsets[edge])
+    lo_n = max(lo_n, -int(offsets[foot]) + 1)
+    # ... and the decaying tail of the previous pass's exit at the start of the window.
+    start = 0
+    while start < foot and tidy[start + 1] < tidy[start]:
+        start += 1
+    hi_n = min(hi_n, -int(offsets[start]) - 1)
+    # The previous pass's exit sits one interval back, spread by slip: keep clear of it.
+    intervals_n = np.diff(impacts)
+    single = intervals_n[intervals_n < 1.5 * period_n]
+    if single.size >= 4:
+        slip_n = 1.4826 * float(np.median(np.abs(single - np.median(single))))
+        hi_n = min(hi_n, int(np.median(single) - 3.0 * slip_n - 2 * (i0 - foot) - guard_n))
     search = (offsets <= -lo_n) & (offsets >= -hi_n)
+    if np.count_nonzero(search) < 3:
+        raise SignalError('entry and exit events overlap: the defect is too short for the '
+                          'sample rate to time')
     background = float(np.median(ensemble[search]))
     spread = 1.4826 * float(np.median(np.abs(ensemble[search] - background))) + 1e-300
     i_best = int(np.argmax(np.where(search, ensemble, -np.inf)))
+    # Self-consistency: the entry read from the odd and the even passes separately.
+    halves = []
+    for part in (rows[0::2], rows[1::2]):
+        half_ens = np.median(part, axis=0)
+        halves.append(float(offsets[int(np.argmax(np.where(search, half_ens, -np.inf)))]))
+    half_disagreement_n = abs(halves[0] - halves[1])
     entry_snr = (ensemble[i_best] - background) / spread
-    ensemble_gap_n = -(offsets[0] + _parabolic(ensemble, i_best))
+    ensemble_gap_n = exit_shift_n - (offsets[0] + _parabolic(ensemble, i_best))
     # Per pass: the entry pulse near the ensemble entry.
     half = max(2, int(opt.refine_window_fraction * period_n))
     entries = np.full(impacts.size, np.nan)
@@ -235,16 +283,20 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         local_bg = np.median(row[search])
         if row[j] <= local_bg:
             continue
-        gap_n = -(offsets[0] + _parabolic(row, j))
-        entries[k] = (impacts[k] - gap_n) / fs_hz
+        gap_n = exit_shift_n - (offsets[0] + _parabolic(row, j))
+        entries[k] = (impacts[k] + exit_shift_n - gap_n) / fs_hz
         entry_strength[k] = row[j]
+    # Exit times move to the impact onset found in the ensemble.
+    exit_times = exit_times + exit_shift_n / fs_hz
     ok = np.isfinite(entries)
     gaps = (exit_times - entries)[ok]
     if gaps.size < opt.min_passes:
         raise SignalError(f'only {gaps.size} passes with a usable entry event: need at least '
                           f'{opt.min_passes}')
-    median_gap = float(np.median(gaps))
-    mad = 1.4826 * float(np.median(np.abs(gaps - median_gap)))
+    # The pass-aligned median is the estimate (robust at low SNR); the per-pass gaps give the
+    # spread.
+    median_gap = float(ensemble_gap_n / fs_hz)
+    mad = 1.4826 * float(np.median(np.abs(gaps - np.median(gaps))))
     strengths = np.array([e_hi[int(round(p))] for p in impacts])
     intervals = np.diff(impacts) / fs_hz
     return PassEvents(
@@ -256,6 +308,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         entry_band_hz=tuple(float(v) for v in entry_band),
         exit_strength=strengths, entry_strength=entry_strength, passes_expected=expected,
         diagnostics={'entry_snr': float(entry_snr), 'ensemble': ensemble,
+                     'half_disagreement_s': half_disagreement_n / fs_hz,
+                     'consistent': bool(half_disagreement_n <= max(3.0, 0.1 * ensemble_gap_n)),
                      'ensemble_offsets_s': offsets / fs_hz,
                      'impact_snr_db': float(10 * math.log10(np.median(strengths)
                                                             / (np.median(e_hi) + 1e-300)))})

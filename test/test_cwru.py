@@ -1,0 +1,67 @@
+"""Real data: the CWRU bearing records in ../shared/data/cwru (skipped when absent)."""
+
+from pathlib import Path
+
+from bearing_health import sources
+from bearing_health.bearing import fault_frequencies, preset
+from bearing_health.estimator import estimate_recording
+import pytest
+
+DATA = Path(__file__).resolve().parents[1].parent / 'shared' / 'data' / 'cwru'
+RECORDS = {  # file: (rpm, fs_hz, fault)
+    '1797_Normal.npz': (1797, 48000.0, 'none'),
+    '1797_OR@6_7_DE48.npz': (1797, 48000.0, 'outer_race'),
+    '1797_OR@6_21_DE48.npz': (1797, 48000.0, 'outer_race'),
+    '1797_IR_7_DE48.npz': (1797, 48000.0, 'inner_race'),
+    '1772_OR@6_7_DE12.npz': (1772, 12000.0, 'outer_race'),
+    '1772_OR@6_21_DE12.npz': (1772, 12000.0, 'outer_race'),
+    '1772_IR_7_DE12.npz': (1772, 12000.0, 'inner_race'),
+}
+
+
+@pytest.fixture(scope='module')
+def results():
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    out = {}
+    for name, (rpm, fs, _) in RECORDS.items():
+        rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
+        out[name] = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0,
+                                       max_analysis_s=3.0)
+    return out
+
+
+def test_normal_record_is_ok(results):
+    res = results['1797_Normal.npz']
+    assert not res.fault_detected and res.fault_type == 'none' and res.level == 'OK'
+
+
+@pytest.mark.parametrize('name', [n for n, v in RECORDS.items() if v[2] == 'outer_race'])
+def test_outer_race_records(results, name):
+    res = results[name]
+    rpm = RECORDS[name][0]
+    kinematic = fault_frequencies(preset('6205'), rpm / 60.0).bpfo_hz
+    assert res.fault_detected and res.fault_type == 'outer_race'
+    assert abs(res.bpfo_hz / kinematic - 1.0) < 0.01
+    assert res.level in ('WARN', 'ERROR')
+
+
+@pytest.mark.parametrize('name', [n for n, v in RECORDS.items() if v[2] == 'inner_race'])
+def test_inner_race_records_are_not_outer_race(results, name):
+    assert results[name].fault_type != 'outer_race'
+
+
+def test_larger_pit_gives_larger_size_at_48_khz(results):
+    small = results['1797_OR@6_7_DE48.npz']
+    large = results['1797_OR@6_21_DE48.npz']
+    assert large.defect_size_mm > small.defect_size_mm
+    assert large.defect_size_mm_baseline > small.defect_size_mm_baseline
+
+
+def test_12_khz_small_pit_is_sized_smaller_or_flagged(results):
+    # A 0.178 mm pit takes about one sample at 12 kHz: the timing must not be confident.
+    small = results['1772_OR@6_7_DE12.npz']
+    large = results['1772_OR@6_21_DE12.npz']
+    assert large.passes_used > 0
+    assert (small.defect_size_mm < large.defect_size_mm
+            or small.uncertainty_mm >= 0.5 * small.defect_size_mm)

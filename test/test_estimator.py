@@ -1,0 +1,92 @@
+"""Tests of bearing_health.estimator: end to end on synthetic signals and bad inputs."""
+
+import json
+import math
+
+from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+from bearing_health.cli import main
+from bearing_health.errors import ParameterError
+from bearing_health.estimator import estimate_recording
+from bearing_health.recording import Recording
+import numpy as np
+from estimator_synthetic import spall_signal
+import pytest
+
+FS = 51200.0
+SHAFT_HZ = 30.0
+KEYS = ('fault_detected', 'fault_type', 'shaft_hz', 'bpfo_hz', 'detection_confidence',
+        'defect_size_mm', 'defect_size_mm_baseline', 'uncertainty_mm', 'entry_exit_angle_deg',
+        'defect_angle_deg', 'element_spacing_deg', 'beyond_one_spacing', 'passes_used', 'level',
+        'message')
+
+
+@pytest.fixture(scope='module')
+def spall():
+    bearing = preset('6205')
+    bpfo = fault_frequencies(bearing, SHAFT_HZ).bpfo_hz
+    x, _, _ = spall_signal(FS, 1.0, bpfo, 6e-4, 1.5e-4, snr_db=10.0, seed=7)
+    return Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0, bearing=bearing)
+
+
+def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
+    res = estimate_recording(spall)
+    data = res.to_dict()
+    assert all(key in data for key in KEYS)
+    json.dumps(data)
+    assert res.fault_detected and res.fault_type == 'outer_race' and res.level in ('WARN',
+                                                                                   'ERROR')
+    speed = cage_speed_rad_s(spall.bearing, SHAFT_HZ) * spall.bearing.outer_race_radius_m
+    # Entry marker = de-stress completion: the gap is 0.6 ms - 0.15 ms.
+    assert res.defect_size_mm_baseline == pytest.approx(speed * 0.45e-3 * 1e3, rel=0.05)
+    assert res.defect_size_mm > res.defect_size_mm_baseline
+    assert 0 < res.uncertainty_mm < 0.5 * res.defect_size_mm
+    assert res.passes_used > 80
+    assert res.element_spacing_deg == pytest.approx(40.0)
+
+
+def test_arguments_override_metadata(spall):
+    light = estimate_recording(spall, load_n=500.0)
+    heavy = estimate_recording(spall, load_n=5000.0)
+    assert light.defect_size_mm_baseline == pytest.approx(heavy.defect_size_mm_baseline)
+    assert heavy.defect_size_mm > light.defect_size_mm
+    with pytest.raises(ParameterError):
+        estimate_recording(spall, no_such_option=1)
+
+
+@pytest.mark.parametrize('name, signal, fs, reason', [
+    ('nan', np.r_[np.ones(5000), np.nan], FS, 'non-finite'),
+    ('inf', np.r_[np.zeros(5000), np.inf, np.ones(10)], FS, 'non-finite'),
+    ('constant', np.full(20000, 2.0), FS, 'constant'),
+    ('short', np.random.default_rng(0).normal(size=2000), FS, 'ball passes'),
+    ('low rate', np.random.default_rng(0).normal(size=20000), 1000.0, 'too low'),
+])
+def test_bad_signals_give_a_reason_not_a_size(name, signal, fs, reason):
+    res = estimate_recording(Recording(signal=signal, fs_hz=fs, shaft_hz=SHAFT_HZ))
+    assert not res.fault_detected
+    assert reason in res.message
+    assert math.isnan(res.defect_size_mm)
+    assert res.level == 'ERROR'
+
+
+def test_clipped_spall_signal_is_refused(spall):
+    x = np.clip(spall.signal, -0.2 * np.abs(spall.signal).max(), 0.2 * np.abs(spall.signal).max())
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ))
+    assert not res.fault_detected and 'clipped' in res.message
+
+
+def test_noise_is_no_fault():
+    x = np.random.default_rng(3).normal(size=int(FS))
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ))
+    assert not res.fault_detected and res.level == 'OK' and res.fault_type == 'none'
+
+
+def test_cli_json_and_summary(tmp_path, spall, capsys):
+    path = tmp_path / 'spall.npz'
+    spall.save_npz(path)
+    assert main(['estimate', str(path), '--json', '--load-n', '1500']) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data['fault_type'] == 'outer_race' and data['defect_size_mm'] > 0
+    assert main(['estimate', str(path), '--rpm', '1800']) == 0
+    assert 'defect size' in capsys.readouterr().out
+    assert main(['estimate', str(tmp_path / 'nothing.npz')]) == 2
+    assert 'no such file' in capsys.readouterr().err

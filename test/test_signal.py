@@ -1,0 +1,92 @@
+"""Tests of bearing_health.signal: checks, AR whitening, kurtogram, envelopes, speed."""
+
+import math
+
+from bearing_health import signal as sig
+from bearing_health.errors import SignalError
+import numpy as np
+import pytest
+from scipy import signal as sps
+
+
+def test_check_signal_rejects_bad_input():
+    fs = 1000.0
+    good = np.random.default_rng(0).normal(size=2000)
+    assert sig.check_signal(good, fs).dtype == np.float64
+    with pytest.raises(SignalError, match='non-finite'):
+        sig.check_signal(np.r_[good, np.nan], fs)
+    with pytest.raises(SignalError, match='constant'):
+        sig.check_signal(np.full(2000, 3.0), fs)
+    with pytest.raises(SignalError, match='clipped'):
+        sig.check_signal(np.clip(good, -0.5, 0.5), fs)
+    with pytest.raises(SignalError, match='at least'):
+        sig.check_signal(good[:10], fs)
+    with pytest.raises(SignalError, match='sample rate'):
+        sig.check_signal(good, 0.0)
+
+
+def test_ar_fit_recovers_known_model_and_whitens():
+    rng = np.random.default_rng(1)
+    e = rng.normal(size=40000)
+    a = [1.0, -1.6, 0.9]  # a resonant AR(2)
+    x = sps.lfilter([1.0], a, e)
+    model = sig.fit_ar(x, max_order=30)
+    assert 2 <= model.order <= 8  # AIC picks a low order for an AR(2)
+    residual, _ = sig.whiten(x, model)
+    assert np.allclose(model.coefficients[1:3], a[1:], atol=0.05)
+    # Whitened: the residual's normalised autocorrelation vanishes beyond lag 0.
+    r = sig.autocorrelation(residual[100:], 5)
+    assert np.all(np.abs(r[1:] / r[0]) < 0.03)
+    assert abs(np.var(residual[100:]) - 1.0) < 0.05
+
+
+def test_kurtogram_finds_the_impulsive_band():
+    fs = 48000.0
+    rng = np.random.default_rng(2)
+    n = 48000
+    x = rng.normal(size=n)
+    impulses = np.zeros(n)
+    impulses[::480] = 30.0
+    sos = sps.butter(4, [9000, 11000], btype='band', fs=fs, output='sos')
+    x += sps.sosfilt(sos, impulses)
+    kurt = sig.fast_kurtogram(x, fs, max_level=5)
+    lo, hi = kurt.band_hz
+    assert lo < 10000 < hi and hi - lo <= 12000
+    assert kurt.best_kurtosis > 1.0
+    # Gaussian noise alone: kurtosis of the complex envelope near 0 everywhere.
+    noise = sig.fast_kurtogram(rng.normal(size=n), fs, max_level=4)
+    assert abs(noise.best_kurtosis) < 0.3
+
+
+def test_squared_envelope_of_modulated_carrier():
+    fs = 20000.0
+    t = np.arange(20000) / fs
+    x = (1.0 + 0.5 * np.cos(2 * math.pi * 37.0 * t)) * np.cos(2 * math.pi * 3000.0 * t)
+    env = sig.squared_envelope(x, fs, (2000.0, 4000.0))
+    expected = (1.0 + 0.5 * np.cos(2 * math.pi * 37.0 * t)) ** 2
+    assert np.allclose(env[1000:-1000], expected[1000:-1000], rtol=0.02, atol=0.02)
+    freqs, amp = sig.envelope_spectrum(env, fs, max_hz=200.0)
+    assert abs(freqs[np.argmax(amp)] - 37.0) < 1.0
+
+
+def test_shaft_speed_from_harmonics():
+    fs = 5000.0
+    t = np.arange(int(10 * fs)) / fs
+    f0 = 29.37
+    rng = np.random.default_rng(3)
+    x = sum(np.cos(2 * math.pi * k * f0 * t + k) / k for k in range(1, 5))
+    x = x + rng.normal(0, 1.0, t.size)
+    est, score = sig.estimate_shaft_hz(x, fs, nominal_hz=30.0)
+    assert abs(est - f0) < 0.05
+    assert score > 3.0
+
+
+def test_angular_resample_makes_a_chirp_periodic_in_angle():
+    fs = 10000.0
+    t = np.arange(20000) / fs
+    speed = 10.0 + 5.0 * t  # hertz, accelerating
+    phase = sig.phase_from_speed(speed, fs)
+    x = np.cos(3.0 * phase)  # third order
+    angles, y = sig.angular_resample(x, phase, 64)
+    spectrum = np.abs(np.fft.rfft(y[:64 * 20]))
+    assert np.argmax(spectrum) == 3 * 20

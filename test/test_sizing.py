@@ -1,0 +1,81 @@
+"""Tests of bearing_health.sizing: baseline identity, path model, load and speed trends."""
+
+import math
+
+from bearing_health import sizing
+from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+import pytest
+from scipy.optimize import brentq
+
+
+@pytest.fixture(scope='module')
+def bearing():
+    return preset('6205')
+
+
+def test_baseline_is_gap_times_race_speed(bearing):
+    shaft_hz = 29.95
+    gap_s = 4e-4
+    ff = fault_frequencies(bearing, shaft_hz)
+    # physics.md C1.6 / F6: L = dt pi d BSF = dt omega_c (dm + d) / 2.
+    expected = gap_s * math.pi * bearing.element_diameter_m * ff.bsf_hz
+    assert sizing.baseline_size_m(bearing, gap_s, shaft_hz) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize('rpm, ratio, impact_ms', [
+    (300, 0.543, 1.85), (600, 0.645, None), (1200, 0.690, None), (1800, 0.700, 0.40),
+    (3600, 0.707, None)])
+def test_free_flight_limit_reproduces_physics_table(bearing, rpm, ratio, impact_ms):
+    # physics.md B worked example: 1 mm spall, free flight from the entry edge, no deflection.
+    shaft_hz = rpm / 60.0
+    none = sizing.OperatingDeflections(0.0, 0.0, 0.0)
+    speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
+    gap = brentq(lambda g: sizing.corrected_size_m(bearing, g, shaft_hz, none, 'onset')[0]
+                 - 1e-3, 1e-8, 1e-3 / speed)
+    assert speed * gap / 1e-3 == pytest.approx(ratio, abs=0.002)
+    if impact_ms is not None:
+        assert gap * 1e3 == pytest.approx(impact_ms, abs=0.01)
+
+
+def test_quasistatic_deflection_matches_table(bearing):
+    defl = sizing.operating_deflections(bearing, 1000.0)
+    # physics.md D3/F13: ball on the load line at 1 kN: delta_r = 13.89 um, Q_max = 487 N.
+    assert defl.approach_m == pytest.approx(13.89e-6, rel=0.01)
+    assert defl.max_element_load_n == pytest.approx(487.0, rel=0.01)
+    assert defl.inner_ring_extra_drop_m > 0.0
+
+
+def test_correction_positive_and_grows_with_load(bearing):
+    shaft_hz = 25.0
+    gap = 8e-4
+    base = sizing.baseline_size_m(bearing, gap, shaft_hz)
+    sizes = []
+    for load in (500.0, 2000.0, 5000.0):
+        size, corr = sizing.corrected_size_m(bearing, gap, shaft_hz,
+                                             sizing.operating_deflections(bearing, load))
+        assert size > base  # F9: the strike precedes the exit edge
+        assert corr.exit_shortfall_rad > 0.0
+        sizes.append(size)
+    # For one measured gap, a heavier load means a deeper path: a larger true size (F10).
+    assert sizes[0] < sizes[1] < sizes[2]
+
+
+def test_extra_spacing_adds_one_spacing_plus_a_larger_shortfall(bearing):
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    short, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl)
+    long_, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1)
+    spacing_m = bearing.element_spacing_rad * bearing.outer_race_radius_m
+    assert long_ - short >= spacing_m
+    capped, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1,
+                                        depth_m=0.1e-3)
+    assert short + spacing_m < capped < long_
+
+
+def test_estimate_size_uncertainty_shrinks_with_passes(bearing):
+    defl = sizing.operating_deflections(bearing, 1000.0)
+    few = sizing.estimate_size(bearing, 6e-4, 5e-5, 30.0, defl, 10, sample_period_s=2e-5)
+    many = sizing.estimate_size(bearing, 6e-4, 5e-5, 30.0, defl, 1000, sample_period_s=2e-5)
+    assert many.uncertainty_m < few.uncertainty_m
+    assert few.corrected_m == pytest.approx(many.corrected_m)
+    assert not few.beyond_one_spacing
+    assert few.reported_m == few.corrected_m

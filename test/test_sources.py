@@ -1,0 +1,70 @@
+"""Tests of bearing_health.sources: round trips through .npz/.wav/.csv, .mat, errors."""
+
+from bearing_health import sources
+from bearing_health.bearing import preset
+from bearing_health.errors import InputFormatError
+from bearing_health.recording import Recording
+import numpy as np
+import pytest
+from scipy.io import savemat
+
+
+def _recording():
+    x = np.random.default_rng(0).normal(size=4000).astype(np.float32).astype(np.float64)
+    return Recording(signal=x, fs_hz=12000.0, shaft_hz=29.5, load_n=1500.0,
+                     bearing=preset('6205'), source='test')
+
+
+@pytest.mark.parametrize('suffix', ['.npz', '.wav', '.csv'])
+def test_round_trip(tmp_path, suffix):
+    rec = _recording()
+    path = sources.write_recording(rec, tmp_path / f'r{suffix}')
+    back = sources.read_input(path)
+    assert back.fs_hz == pytest.approx(rec.fs_hz)
+    assert np.allclose(back.signal, rec.signal, rtol=1e-6, atol=1e-6)
+    if suffix != '.wav':
+        assert back.shaft_hz == pytest.approx(rec.shaft_hz)
+        assert back.load_n == pytest.approx(rec.load_n)
+    if suffix == '.npz':
+        assert back.bearing == rec.bearing
+
+
+def test_fs_override_and_cwru_style_npz(tmp_path):
+    path = tmp_path / '1772_OR@6_21_DE12.npz'
+    np.savez(path, DE=np.ones((100, 1)) * np.arange(100)[:, None], FE=np.zeros((100, 1)))
+    rec = sources.read_input(path)
+    assert rec.fs_hz == 12000.0 and rec.shaft_hz == pytest.approx(1772 / 60.0)
+    assert rec.signal[5] == 5.0
+    assert sources.read_input(path, channel='FE', fs_hz=48000.0).fs_hz == 48000.0
+    with pytest.raises(InputFormatError, match='available channels'):
+        sources.read_input(path, channel='BA')
+
+
+def test_cwru_mat(tmp_path):
+    path = tmp_path / '238.mat'
+    x = np.arange(50.0)
+    savemat(path, {'X238_DE_time': x[:, None], 'X238_FE_time': -x[:, None],
+                   'X238RPM': np.array([[1796.0]])})
+    rec = sources.read_input(path, fs_hz=48000.0)
+    assert np.array_equal(rec.signal, x) and rec.shaft_hz == pytest.approx(1796 / 60.0)
+    assert np.array_equal(sources.read_input(path, channel='FE').signal, -x)
+    with pytest.raises(InputFormatError, match='available'):
+        sources.read_input(path, channel='BA')
+
+
+def test_csv_with_time_column_and_errors(tmp_path):
+    path = tmp_path / 'v.csv'
+    t = np.arange(100) / 2000.0
+    np.savetxt(path, np.column_stack([t, np.sin(t), np.cos(t)]), delimiter=',',
+               header='time,a,b', comments='')
+    rec = sources.read_input(path, channel='b')
+    assert rec.fs_hz == pytest.approx(2000.0) and rec.signal[0] == pytest.approx(1.0)
+    with pytest.raises(InputFormatError, match='unknown input format'):
+        (tmp_path / 'x.xyz').write_text('1')
+        sources.read_input(tmp_path / 'x.xyz')
+    with pytest.raises(InputFormatError, match='no such file'):
+        sources.read_input(tmp_path / 'missing.npz')
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('a,b\n1,x\n')
+    with pytest.raises(InputFormatError, match='non-numeric'):
+        sources.read_input(bad)
