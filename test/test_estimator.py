@@ -8,8 +8,8 @@ from bearing_health.cli import main
 from bearing_health.errors import ParameterError
 from bearing_health.estimator import estimate_recording
 from bearing_health.recording import Recording
-import numpy as np
 from estimator_synthetic import spall_signal
+import numpy as np
 import pytest
 
 FS = 51200.0

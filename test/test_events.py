@@ -2,8 +2,8 @@
 
 from bearing_health import events as ev
 from bearing_health.errors import SignalError
-import numpy as np
 from estimator_synthetic import spall_signal
+import numpy as np
 import pytest
 
 FS = 51200.0
