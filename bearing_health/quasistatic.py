@@ -45,12 +45,13 @@ STATUS_TEXT = {
     STATUS_MAX_ITERATIONS: 'the Newton iteration reached its iteration limit',
     STATUS_ELEMENT: 'an element radial balance did not converge',
     STATUS_RUNAWAY: 'the inner-ring displacement ran away (larger than the element radius)',
-    STATUS_LINE_SEARCH: 'the damped Newton line search could not reduce the residual',
+    STATUS_LINE_SEARCH: 'the Newton step is not a descent direction',
 }
 RELATIVE_TOLERANCE = 1e-10
 MAX_ITERATIONS = 80
 # An element farther than this (in element radii) from the defect is solved in closed form.
 NEAR_DEFECT_RADII = 4.0
+ROUND_OFF = 2.3e-16
 
 
 # --------------------------------------------------------------------------------------------
@@ -117,7 +118,9 @@ def _solve_element(theta, p, rho0, r, k_inner, k_outer, k_series, ratio, n, para
     s = p * ratio
     h = 1e-4 * p
     ok = False
-    for _ in range(100):
+    # Bracket tolerance: relative, plus the round-off of positions on the raceway radius.
+    width_tolerance = 1e-15 * p + 4.0 * ROUND_OFF * params[6]
+    for iteration in range(200):
         f_s, t_s, pen_s = _outer_radial(theta, s, rho0, r, k_outer, n, params, floor_theta,
                                         floor_depth)
         g = k_inner * (p - s) ** n - f_s
@@ -125,9 +128,13 @@ def _solve_element(theta, p, rho0, r, k_inner, k_outer, k_series, ratio, n, para
             lo = s
         else:
             hi = s
-        if abs(g) <= 1e-13 * q_scale or hi - lo <= 1e-15 * p:
+        if abs(g) <= 1e-13 * q_scale or hi - lo <= width_tolerance:
             ok = True
             break
+        if iteration >= 40:
+            # Newton is not closing the bracket (a kink of the raceway profile): bisect.
+            s = 0.5 * (lo + hi)
+            continue
         f_plus = _outer_radial(theta, s + h, rho0, r, k_outer, n, params, floor_theta,
                                floor_depth)[0]
         f_minus = _outer_radial(theta, s - h, rho0, r, k_outer, n, params, floor_theta,
@@ -201,15 +208,18 @@ def _equilibrium(ex, ey, fx_load, fy_load, thetas, half_clearance, rho0, r, k_in
     for iteration in range(max_iterations):
         if not ok:
             return STATUS_ELEMENT, ex, ey, residual, iteration, jxx, jxy, jyy, loaded
-        if residual <= tolerance:
+        # The kernel resolves positions to the round-off of the raceway radius, i.e. forces
+        # to about stiffness x that: a floor under the tolerance for light loads.
+        if residual <= tolerance + 10.0 * ROUND_OFF * params[6] * (jxx + jyy):
             return STATUS_OK, ex, ey, residual, iteration, jxx, jxy, jyy, loaded
         if math.hypot(ex, ey) > r:
             return STATUS_RUNAWAY, ex, ey, residual, iteration, jxx, jxy, jyy, loaded
         trace = jxx + jyy
         if loaded == 0 or trace <= 0.0:
-            # No contact yet: move along the load by the expected deflection scale.
-            dx = dir_x * scale_m
-            dy = dir_y * scale_m
+            # No contact yet: move along the load (the line search below expands the step).
+            step = max(scale_m, 0.5 * math.hypot(ex, ey))
+            dx = dir_x * step
+            dy = dir_y * step
         else:
             lam = 1e-9 * trace
             det = (jxx + lam) * (jyy + lam) - jxy * jxy
@@ -219,33 +229,73 @@ def _equilibrium(ex, ey, fx_load, fy_load, thetas, half_clearance, rho0, r, k_in
                 det = (jxx + lam) * (jyy + lam) - jxy * jxy
             dx = -((jyy + lam) * rx - jxy * ry) / det
             dy = -(-jxy * rx + (jxx + lam) * ry) / det
-            step = math.hypot(dx, dy)
-            limit = max(math.hypot(ex, ey), scale_m)
-            if step > limit:
-                dx *= limit / step
-                dy *= limit / step
+        step = math.hypot(dx, dy)
+        if step > 0.5 * r:
+            dx *= 0.5 * r / step
+            dy *= 0.5 * r / step
+        # Full Newton step first.
+        fx, fy, jxx, jxy, jyy, loaded, ok = _ring(ex + dx, ey + dy, thetas, half_clearance, rho0,
+                                                  r, k_inner, k_outer, k_series, ratio, n,
+                                                  params, floor_theta, floor_depth, q, kq, s,
+                                                  pen, tangential)
+        new_residual = math.hypot(fx - fx_load, fy - fy_load)
         alpha = 1.0
-        accepted = False
-        for _ in range(50):
-            nx = ex + alpha * dx
-            ny = ey + alpha * dy
-            fx, fy, jxx, jxy, jyy, loaded, ok = _ring(nx, ny, thetas, half_clearance, rho0, r,
-                                                      k_inner, k_outer, k_series, ratio, n,
-                                                      params, floor_theta, floor_depth, q, kq,
-                                                      s, pen, tangential)
+        if not (new_residual < (1.0 - 1e-4) * residual or new_residual <= tolerance):
+            # The equilibrium is the minimum of the convex potential sum_j U_j(e . u_j) - F . e,
+            # whose gradient is the residual; so minimise along the step: find the root of the
+            # increasing phi'(a) = R(e + a d) . d (expand, then Illinois regula falsi).
+            slope0 = rx * dx + ry * dy
+            if not slope0 < 0.0:
+                return STATUS_LINE_SEARCH, ex, ey, residual, iteration, jxx, jxy, jyy, loaded
+            lo = 0.0
+            f_lo = slope0
+            hi = 1.0
+            f_hi = (fx - fx_load) * dx + (fy - fy_load) * dy
+            expansions = 0
+            while f_hi < 0.0 and expansions < 60 and hi * step < r:
+                lo = hi
+                f_lo = f_hi
+                hi *= 2.0
+                fx, fy, jxx, jxy, jyy, loaded, ok = _ring(
+                    ex + hi * dx, ey + hi * dy, thetas, half_clearance, rho0, r, k_inner,
+                    k_outer, k_series, ratio, n, params, floor_theta, floor_depth, q, kq, s,
+                    pen, tangential)
+                f_hi = (fx - fx_load) * dx + (fy - fy_load) * dy
+                expansions += 1
+            alpha = hi
+            if f_hi > 0.0:
+                side = 0
+                for _ in range(80):
+                    alpha = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+                    if not (lo < alpha < hi):
+                        alpha = 0.5 * (lo + hi)
+                    fx, fy, jxx, jxy, jyy, loaded, ok = _ring(
+                        ex + alpha * dx, ey + alpha * dy, thetas, half_clearance, rho0, r,
+                        k_inner, k_outer, k_series, ratio, n, params, floor_theta, floor_depth,
+                        q, kq, s, pen, tangential)
+                    f_mid = (fx - fx_load) * dx + (fy - fy_load) * dy
+                    if abs(f_mid) <= 0.1 * abs(slope0) or hi - lo <= 1e-14 * hi:
+                        break
+                    if f_mid < 0.0:
+                        lo = alpha
+                        f_lo = f_mid
+                        if side == -1:
+                            f_hi *= 0.5
+                        side = -1
+                    else:
+                        hi = alpha
+                        f_hi = f_mid
+                        if side == 1:
+                            f_lo *= 0.5
+                        side = 1
             new_residual = math.hypot(fx - fx_load, fy - fy_load)
-            if new_residual < (1.0 - 1e-4 * alpha) * residual or new_residual <= tolerance:
-                accepted = True
-                break
-            alpha *= 0.5
-        ex = nx
-        ey = ny
+        ex += alpha * dx
+        ey += alpha * dy
         rx = fx - fx_load
         ry = fy - fy_load
-        residual = math.hypot(rx, ry)
-        if not accepted and residual > tolerance:
-            return STATUS_LINE_SEARCH, ex, ey, residual, iteration, jxx, jxy, jyy, loaded
-    status = STATUS_OK if residual <= tolerance and ok else STATUS_MAX_ITERATIONS
+        residual = new_residual
+    converged = residual <= tolerance + 10.0 * ROUND_OFF * params[6] * (jxx + jyy)
+    status = STATUS_OK if converged and ok else STATUS_MAX_ITERATIONS
     return status, ex, ey, residual, max_iterations, jxx, jxy, jyy, loaded
 
 

@@ -246,6 +246,26 @@ def test_roller_preset_end_to_end():
     assert set(sweep.to_dict()) >= {'cage_angle_deg', 'k_yy_n_per_m', 'mean_k_yy_n_per_m'}
 
 
+@pytest.mark.parametrize('name, clearance_m, load_n, defect', [
+    # Light load, large clearance, element on the defect: no contact at the first guess.
+    ('6203', 50e-6, 1.0, OuterRaceDefect.from_mm(3.0, 0.3)),
+    # Only one or two elements carry a light load through a long off-centre defect.
+    ('nu209', 50e-6, 100.0, OuterRaceDefect.from_mm(30.0, 0.3, angle_deg=30.0)),
+    ('nu209', 5e-6, 1.0, OuterRaceDefect.from_mm(0.05, 0.02)),
+    # Heavy load, a third of the raceway missing, rough floor carrying load.
+    ('6203', 0.0, 2e4, OuterRaceDefect.from_mm(30.0, 0.3, roughness_um=3.0)),
+])
+def test_hard_operating_points_converge_and_balance(name, clearance_m, load_n, defect):
+    bearing = preset(name, clearance_m)
+    sweep = stiffness_sweep(bearing, load_n, defect, cage_steps=90)
+    assert np.all(sweep.residual_n <= 1e-7 * load_n)
+    assert np.all(sweep.n_loaded >= 1)
+    assert np.all(sweep.k_yy_n_per_m > 0.0)
+    for index in (0, 17, 45):
+        result = solve_equilibrium(bearing, load_n, sweep.cage_angles_rad[index], defect)
+        assert result.inner_ring_y_m == pytest.approx(sweep.inner_ring_y_m[index], rel=1e-6)
+
+
 # --- bad input --------------------------------------------------------------------------------
 @pytest.mark.parametrize('make, field', [
     (lambda: solve_equilibrium(B6205, -10.0), 'load_n'),
