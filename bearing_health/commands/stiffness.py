@@ -82,9 +82,12 @@ def plot_sweep(sweep, path, title):
     span = None
     if sweep.defect_span_rad is not None:
         span = [math.degrees(a) for a in sweep.defect_span_rad]
+    defect_label = 'element over defect'
+    if span is not None and span[1] - span[0] > spacing:
+        defect_label += ' (darker: two)'
     for ax in (top, bottom):
         mark_angle_axis(ax, defect_span_deg=span, spacing_deg=spacing, period_deg=spacing,
-                        defect_label='element over defect',
+                        defect_label=defect_label,
                         spacing_label='element on load-zone centre')
     for ax in (top, bottom):
         ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize='small')
