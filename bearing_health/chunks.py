@@ -47,6 +47,7 @@ MSGTYPE = 'std_msgs/msg/Float64MultiArray'
 UNITS = {0: 'm/s^2', 1: 'g', 2: 'other'}
 DEFAULT_MAX_SAMPLES = 1 << 20
 MAX_SEQUENCE = 2 ** 53
+MAX_TIME_SEC = 1e12
 
 (I_VERSION, I_SEQUENCE, I_SEC, I_NANOSEC, I_FS, I_SHAFT, I_LOAD, I_SENSOR, I_COUNT,
  I_UNITS) = range(HEADER_LENGTH)
@@ -281,7 +282,7 @@ def decode_chunk(msg, max_samples=DEFAULT_MAX_SAMPLES, check_finite=True):
     if count > max_samples:
         raise MalformedChunkError(OVERSIZED, f'{count} samples: at most {max_samples} accepted')
     sequence = _header_number(header, I_SEQUENCE, 'sequence', 0, MAX_SEQUENCE, integer=True)
-    sec = _header_number(header, I_SEC, 'start_time_sec', -MAX_SEQUENCE, MAX_SEQUENCE / 1e9,
+    sec = _header_number(header, I_SEC, 'start_time_sec', -MAX_TIME_SEC, MAX_TIME_SEC,
                          integer=True)
     nanosec = _header_number(header, I_NANOSEC, 'start_time_nanosec', 0, 999_999_999,
                              integer=True)

@@ -105,9 +105,15 @@ class StatusData:
     def one_line(self):
         """Return a readable single line: level, name, message and the main figures."""
         values = self.as_dict()
-        figures = [f'{key}={values[key]}' for key in
-                   ('defect_size_mm', 'uncertainty_mm', 'shaft_rpm', 'chunks_lost', 'malformed')
-                   if values.get(key, '') != '']
+        figures = []
+        for key in ('defect_size_mm', 'detection_confidence', 'shaft_rpm', 'chunks_lost',
+                    'malformed'):
+            value = parse_value(values.get(key, ''))
+            if isinstance(value, float):
+                figures.append(f'{key}={value:.3g}' if abs(value) < 1000 else
+                               f'{key}={value:.0f}')
+            elif value is not None:
+                figures.append(f'{key}={value}')
         return f'[{self.level_name:5}] {self.name}: {self.message}' + (
             f' ({", ".join(figures)})' if figures else '')
 
@@ -308,6 +314,8 @@ class BearingMonitor:
             message = 'collecting data'
             if filled_s is not None and window_s:
                 message += f': {filled_s:.2f} of {window_s:.2f} s'
+                if filled_s >= window_s * 0.999:
+                    message = 'window full: first estimate pending'
         else:
             level, message = classify(self.estimate, self.thresholds)
         if self.last_data_s is not None:
