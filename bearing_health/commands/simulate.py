@@ -1,0 +1,106 @@
+"""`bearing-health simulate`: vibration of a bearing with an outer-race spall (dynamic model)."""
+
+import math
+import sys
+import time
+
+from bearing_health.cli_args import add_bearing_arguments, bearing_from_args, number
+from bearing_health.defect import OuterRaceDefect
+
+NAME = 'simulate'
+HELP = ('simulate the vibration (m/s^2) of a bearing with a finite-size outer-race spall '
+        '(nonlinear multi-body model) and write it with its ground truth to .npz (or .wav, '
+        '.csv, a rosbag2 bag)')
+
+
+def add_arguments(parser):
+    """Declare the options."""
+    add_bearing_arguments(parser)
+    parser.add_argument('--rpm', type=number(1, 60000), default=1800.0,
+                        help='shaft speed, rev/min')
+    parser.add_argument('--load-n', type=number(0, 1e6), default=2000.0,
+                        help='radial load on the shaft (downward), newtons')
+    group = parser.add_argument_group('outer-race defect')
+    group.add_argument('--defect-length-mm', type=number(0, low_inclusive=False), default=2.0,
+                       help='arc length of the spall along the raceway, mm')
+    group.add_argument('--defect-depth-mm', type=number(0, low_inclusive=False), default=0.3,
+                       help='depth of the spall, mm')
+    group.add_argument('--defect-angle-deg', type=number(-180, 180), default=0.0,
+                       help='spall centre from the load-zone centre, degrees (+ in the cage '
+                            'rotation direction)')
+    group.add_argument('--edge-angle-deg', type=number(5, 90), default=90.0,
+                       help='slope of both spall edges from the raceway, degrees (90 = sharp)')
+    group.add_argument('--roughness-um', type=number(0), default=0.0,
+                       help='RMS roughness of the spall floor, micrometres')
+    group.add_argument('--no-defect', action='store_true', help='healthy bearing')
+    parser.add_argument('--slip', type=number(0, 0.1), default=0.01,
+                        help='random slip: element angle jitter, fraction of the element '
+                             'spacing, redrawn every revolution')
+    parser.add_argument('--snr-db', type=number(-40, 200), default=None,
+                        help='add white sensor noise at this signal-to-noise ratio, dB')
+    parser.add_argument('--measurement-point', choices=('resonator', 'pedestal', 'pedestal_x'),
+                        default='resonator', help='output acceleration channel')
+    parser.add_argument('--no-gravity', action='store_true', help='switch gravity off')
+    parser.add_argument('--full-model', action='store_true',
+                        help='integrate every element (slow reference) instead of treating '
+                             'the elements away from the defect quasi-statically')
+    parser.add_argument('--element-forces', action='store_true',
+                        help='also store per-sample element forces and inner-ring '
+                             'displacement in the ground truth')
+    parser.add_argument('--duration-s', type=number(0, 1e5, low_inclusive=False), default=2.0,
+                        help='simulated time, seconds')
+    parser.add_argument('--fs', type=number(1000, 1e6), default=51200.0,
+                        help='output sample rate, Hz')
+    parser.add_argument('--seed', type=number(0, integer=True), default=1,
+                        help='seed of the slip and the noise')
+    parser.add_argument('--out', required=True,
+                        help='output file: .npz (full metadata and truth), .wav, .csv, or a '
+                             'bag directory')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar or summary')
+
+
+def params_from_args(args):
+    """Return the SimulationParams the options describe."""
+    from bearing_health.dynamics import SimulationParams
+    bearing = bearing_from_args(args)
+    defect = None
+    if not args.no_defect:
+        defect = OuterRaceDefect.from_mm(
+            args.defect_length_mm, args.defect_depth_mm, angle_deg=args.defect_angle_deg,
+            roughness_um=args.roughness_um, entry_edge_angle_deg=args.edge_angle_deg,
+            exit_edge_angle_deg=args.edge_angle_deg)
+    return SimulationParams(
+        bearing=bearing, defect=defect, shaft_rpm=args.rpm, radial_load_n=args.load_n,
+        slip_fraction=args.slip, fs_hz=args.fs, snr_db=args.snr_db, seed=int(args.seed),
+        measurement_point=args.measurement_point, gravity=not args.no_gravity,
+        quasi_static_elements=not args.full_model, record_element_forces=args.element_forces)
+
+
+def run(args):
+    """Simulate and write the recording."""
+    from bearing_health.dynamics import simulate
+    from bearing_health.sources import write_recording
+    params = params_from_args(args)
+    started = time.perf_counter()
+    recording = simulate(params, args.duration_s, progress=not args.quiet)
+    elapsed = time.perf_counter() - started
+    path = write_recording(recording, args.out)
+    if not args.quiet:
+        truth = recording.truth
+        passes = int(len(truth.get('entry_times_s', ())))
+        line = (f'wrote {path}: {len(recording.signal)} samples at {params.fs_hz:g} Hz '
+                f'({args.duration_s:g} s, {args.duration_s / max(elapsed, 1e-9):.1f}x real '
+                f'time), {passes} element passes over the defect')
+        if passes:
+            span = (truth['exit_angles_rad'] - truth['entry_angles_rad'] + math.pi) % (
+                2 * math.pi) - math.pi
+            line += f', median entry-exit angle {math.degrees(float(_median(span))):.3f} deg'
+        print(line, file=sys.stderr)
+    return 0
+
+
+def _median(values):
+    import numpy as np
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if values.size else math.nan
