@@ -22,8 +22,8 @@ series tangent stiffness of the element (inner n K_i delta_i^(n-1) in series wit
 of the outer radial force with respect to the element's radial position, a central difference of
 the kernel). :func:`numerical_stiffness` checks it by central differences of the ring force.
 
-Everything in SI. The sweep runs in numba (one operating point over 360 cage angles takes a few
-tens of milliseconds after JIT).
+Everything in SI. The sweep runs in numba (one operating point over 360 cage angles takes 2-10 ms
+on one core after JIT; `bearing-health bench stiffness`).
 """
 
 from dataclasses import dataclass
