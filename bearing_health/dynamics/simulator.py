@@ -19,7 +19,6 @@ from bearing_health.errors import ParameterError, SimulationError
 from bearing_health.progress import Progress
 from bearing_health.recording import Recording
 import numpy as np
-from scipy import optimize
 
 DAMPING_RATIO = 0.05
 MACRO_OMEGA_DT = 0.35
@@ -271,23 +270,51 @@ class Simulator:
         n = cfg[mdl.N_EXP]
         delta = (4.37 * magnitude / self._z / cfg[mdl.K_SER]) ** (1.0 / n) + cfg[mdl.HALF_CLEAR]
         scale = max(delta, 1e-7)
-        p0 = (total + support_weight) / cfg[mdl.K_P]
-        e0 = total / magnitude * delta
-        x0 = np.concatenate([p0 + e0, p0]) / scale
+        p = (total + support_weight) / cfg[mdl.K_P]
+        s = p + total / magnitude * delta
 
-        def residual(x):
-            s, p = x[:2] * scale, x[2:] * scale
-            on_shaft, on_pedestal = self._ring_forces(s, p)
-            r_shaft = on_shaft + load + shaft_weight - cfg[mdl.K_S] * s
-            r_ped = on_pedestal + support_weight - cfg[mdl.K_P] * p
-            return np.concatenate([r_shaft, r_ped]) / magnitude
+        def shaft_residual(s_try, p_fixed):
+            on_shaft, _ = self._ring_forces(s_try, p_fixed)
+            return on_shaft + load + shaft_weight - cfg[mdl.K_S] * s_try
 
-        solution = optimize.root(residual, x0, method='hybr', options={'xtol': 1e-13})
-        if not solution.success or np.max(np.abs(residual(solution.x))) > 1e-6:
+        worst = math.inf
+        for _ in range(8):  # fixed point on the pedestal, damped Newton on the shaft
+            r = shaft_residual(s, p)
+            for _ in range(60):
+                if np.max(np.abs(r)) < 1e-10 * magnitude:
+                    break
+                jac = np.empty((2, 2))
+                step = 1e-4 * scale
+                for k in range(2):
+                    ds = np.zeros(2)
+                    ds[k] = step
+                    jac[:, k] = (shaft_residual(s + ds, p) - shaft_residual(s - ds, p)) / (
+                        2 * step)
+                jac += np.eye(2) * (1e-9 * np.max(np.abs(jac)) + 1e-3)
+                move = np.linalg.solve(jac, -r)
+                move_max = np.max(np.abs(move))
+                if move_max > scale:
+                    move *= scale / move_max
+                for _ in range(30):
+                    trial = shaft_residual(s + move, p)
+                    if np.max(np.abs(trial)) < np.max(np.abs(r)):
+                        break
+                    move *= 0.5
+                s = s + move
+                r = trial
+            _, on_pedestal = self._ring_forces(s, p)
+            p_new = (on_pedestal + support_weight) / cfg[mdl.K_P]
+            shift = p_new - p
+            p = p_new
+            s = s + shift
+            worst = float(np.max(np.abs(shaft_residual(s, p))))
+            if np.max(np.abs(shift)) < 1e-12 * scale and worst < 1e-8 * magnitude:
+                break
+        if not worst < 1e-6 * magnitude:
             raise SimulationError(
-                f'static equilibrium not found ({solution.message}); check radial_load_n '
-                f'({self.params.radial_load_n} N) and radial_clearance_m of the bearing')
-        s, p = solution.x[:2] * scale, solution.x[2:] * scale
+                f'static equilibrium not found (force residual {worst:.3g} N); check '
+                f'radial_load_n ({self.params.radial_load_n} N) and radial_clearance_m of the '
+                f'bearing')
         self.y[:] = 0.0
         self.y[mdl.XS], self.y[mdl.YS] = s
         self.y[mdl.XP], self.y[mdl.YP] = p
