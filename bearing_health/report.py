@@ -175,6 +175,14 @@ def _spectrum_of_estimate(evidence, summary, bearing, fs_hz):
     same inputs). Returns ``(band_hz or None, freqs_hz, amplitude, matched)``.
     """
     from bearing_health import detection
+    from bearing_health.estimator import EstimatorOptions
+    defaults = EstimatorOptions()
+    if summary.get('spectrum_band_hz', 'absent') != 'absent':  # the estimator says which band
+        kept = summary['spectrum_band_hz']
+        env = bh_signal.squared_envelope(evidence['whitened'], fs_hz,
+                                         tuple(kept) if kept else None)
+        return (tuple(kept) if kept else None,) + tuple(
+            bh_signal.envelope_spectrum(env, fs_hz, max_hz=0.5 * fs_hz)) + (True,)
     shaft = _float_or_none(summary.get('shaft_hz'))
     kurt_band = evidence['spectrum_band_hz']
     candidates = ([tuple(kurt_band)] if kurt_band else []) + [None]
@@ -193,7 +201,8 @@ def _spectrum_of_estimate(evidence, summary, bearing, fs_hz):
             first = (band, freqs, amp)
         if not reported:
             break
-        scores = detection.detect_fault(freqs, amp, bearing, shaft).scores
+        scores = detection.detect_fault(freqs, amp, bearing, shaft, defaults.speed_tolerance,
+                                        threshold_db=defaults.detection_threshold_db).scores
         if all(abs(scores[k].score_db - v) <= 1e-6 * max(1.0, abs(v))
                for k, v in reported.items() if k in scores and v is not None):
             return band, freqs, amp, True
@@ -584,6 +593,7 @@ def draw_spectrum(ax, data):
     a = np.asarray(spec['amplitude'])
     peak = float(a.max()) if a.size and a.max() > 0 else 1.0
     exponent = int(math.floor(math.log10(peak)))
+    exponent = 0 if abs(exponent) < 2 else exponent
     scale = 10.0 ** exponent
     ax.plot(f, a / scale, color=COLOURS['processed'], linewidth=0.7)
     for i, h in enumerate(spec['bpfo_harmonics_hz']):
@@ -605,6 +615,8 @@ def draw_spectrum(ax, data):
         title += f' ({spec["band_hz"][0] / 1e3:.1f}-{spec["band_hz"][1] / 1e3:.1f} kHz band)'
     else:
         title += ' (full band)'
+    if not spec.get('matches_estimate', True):
+        title += ' [band not confirmed]'
     if bpfo:
         title += f': BPFO {bpfo:.2f} Hz'
         if spec['bpfo_kinematic_hz']:
@@ -846,8 +858,21 @@ def _title(data):
     return ' | '.join(parts) + '  --  ' + verdict
 
 
-def figure_png_bytes(data, dpi=80):
-    """Render the multi-panel report figure; return the PNG bytes."""
+def _compact_png(blob):
+    """Re-encode PNG bytes with an adaptive 256-colour palette (about 3x smaller, same look)."""
+    try:
+        from PIL import Image
+    except ImportError:  # Pillow comes with matplotlib; keep the plain PNG without it
+        return blob
+    image = Image.open(io.BytesIO(blob)).convert('RGB')
+    out = io.BytesIO()
+    palette = image.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    palette.save(out, format='png', optimize=True)
+    return out.getvalue()
+
+
+def figure_png_bytes(data, dpi=80, compact=True):
+    """Render the multi-panel report figure; return the PNG bytes (palette PNG if compact)."""
     figure_cls = _mpl()
     fig = figure_cls(figsize=(14, 17), dpi=dpi, layout='constrained')
     grid = fig.add_gridspec(5, 2, height_ratios=[1.0, 1.2, 1.2, 1.3, 1.25])
@@ -859,7 +884,7 @@ def figure_png_bytes(data, dpi=80):
     fig.suptitle(_title(data), fontsize=13, fontweight='bold')
     buffer = io.BytesIO()
     fig.savefig(buffer, format='png', dpi=dpi)
-    return buffer.getvalue()
+    return _compact_png(buffer.getvalue()) if compact else buffer.getvalue()
 
 
 def panel_png_bytes(data, name, dpi=90):
@@ -870,7 +895,7 @@ def panel_png_bytes(data, name, dpi=90):
     _draw_panel(fig, fig.add_gridspec(1, 1)[0], name, data)
     buffer = io.BytesIO()
     fig.savefig(buffer, format='png', dpi=dpi)
-    return buffer.getvalue()
+    return _compact_png(buffer.getvalue())
 
 
 def render_png(data, path, dpi=80):
