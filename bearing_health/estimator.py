@@ -37,9 +37,11 @@ class EstimatorOptions:
     'onset'). ``depth_mm``: known spall depth (caps the drop); None = unknown.
     ``defect_angle_from_load_deg``: assumed spall position from the load-zone centre.
     ``max_analysis_s``: longest stretch analysed (the first part of the recording).
+    ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that pushes
+    the element into the spall (physics.md A3; SR 2008 use about 1 kg).
     """
 
-    speed_tolerance: float = 0.01
+    speed_tolerance: float = 0.015
     error_size_mm: float = 3.0
     entry_marker: str = 'completion'
     depth_mm: float = None
@@ -48,6 +50,7 @@ class EstimatorOptions:
     min_passes: int = ev.MIN_PASSES
     detection_threshold_db: float = det.DETECTION_THRESHOLD_DB + 4.0
     default_load_n: float = DEFAULT_LOAD_N
+    shaft_mass_kg: float = 1.0
     size_events: bool = True
 
 
@@ -249,7 +252,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
                                 events.passes_used, opt.entry_marker, depth,
                                 math.radians(opt.defect_angle_from_load_deg), aliasing,
-                                1.0 / fs)
+                                1.0 / fs, shaft_mass_kg=opt.shaft_mass_kg)
     result.passes_used = events.passes_used
     result.entry_exit_angle_deg = math.degrees(size.gap_angle_rad)
     result.defect_size_mm = size.reported_m * 1e3

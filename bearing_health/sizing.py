@@ -46,6 +46,7 @@ class OperatingDeflections:
     approach_m: float
     inner_ring_extra_drop_m: float
     max_element_load_n: float
+    unloaded_stiffness_n_per_m: float = float('nan')
     source: str = 'quasistatic'
 
 
@@ -77,9 +78,10 @@ def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
                                                initial_displacement_m=(intact.inner_ring_x_m,
                                                                        intact.inner_ring_y_m))
         extra = max(0.0, -(loaded.inner_ring_y_m) - drop0)
-    except Exception:  # noqa: B902 - a failed solve only loses the (small) ring-descent term
-        extra = 0.0
-    return OperatingDeflections(approach, extra, float(intact.element_loads_n[j]))
+        k_unloaded = float(loaded.stiffness_n_per_m[1, 1])
+    except Exception:  # noqa: B902 - a failed solve only loses the ring-motion terms
+        extra, k_unloaded = 0.0, float(intact.stiffness_n_per_m[1, 1])
+    return OperatingDeflections(approach, extra, float(intact.element_loads_n[j]), k_unloaded)
 
 
 def corner_angle_rad(bearing, h_m):
@@ -101,32 +103,55 @@ class PathCorrection:
 
 
 def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker='completion',
-                    depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0):
+                    depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0,
+                    shaft_mass_kg=1.0):
     """
     Return the :class:`PathCorrection` for a measured cage-angle gap (physics.md A3, C2).
 
-    ``extra_spacings`` adds whole element spacings to the flight (the aliased, longer reading).
-    ``depth_m`` (when known) caps the drop at the floor.
+    The element's radial offset h(t) from the de-stress onset: it rides the inner ring, which
+    falls towards its new equilibrium (extra drop Delta_ir, quasi-static) as a shaft-on-bearing
+    mode, y = Delta_ir (1 - cos w t), w = sqrt(k_yy,unloaded / m_shaft); while the ring
+    accelerates outwards (w t < pi/2) it pushes the element, which then flies on with the
+    ring's velocity under centrifugal force and gravity (A3 free flight). ``extra_spacings``
+    adds whole element spacings (the aliased, longer reading); ``depth_m`` caps h at the floor.
     """
     if entry_marker not in ENTRY_MARKERS:
         raise ParameterError('entry_marker', entry_marker, f'one of {ENTRY_MARKERS}')
+    shaft_mass_kg = require_range('shaft_mass_kg', shaft_mass_kg, 0.0, 1e5, low_inclusive=False)
     rho = 0.5 * bearing.pitch_diameter_m
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     v = omega_c * rho
     h_en = deflections.approach_m
     pivot = corner_angle_rad(bearing, h_en)
-    # Centre angle travelled in free flight between de-stress completion and strike.
     phi_marker = pivot if entry_marker == 'completion' else 0.0
-    flight_rad = gap_angle_rad + extra_spacings * bearing.element_spacing_rad + phi_marker - pivot
-    s = max(flight_rad, 0.0) * rho
+    # Time from the de-stress onset to the strike, and from de-stress completion.
+    t_pivot = pivot / omega_c
+    t_strike = (gap_angle_rad + extra_spacings * bearing.element_spacing_rad + phi_marker) / omega_c
+    t_strike = max(t_strike, t_pivot)
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
-    h_free = h_en + s * s / bearing.pitch_diameter_m + 0.5 * g_radial * (s / v) ** 2
-    h_ring = h_en + deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
+    accel = 2.0 * v * v / bearing.pitch_diameter_m + g_radial  # centrifugal + gravity
+    drop = deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
+    k = deflections.unloaded_stiffness_n_per_m
+    if drop > 0.0 and math.isfinite(k) and k > 0.0:
+        w = math.sqrt(k / shaft_mass_kg)
+        t_sep = max(t_pivot, 0.5 * math.pi / w)
+        phase = min(w * t_sep, math.pi)
+        y_sep = drop * (1.0 - math.cos(phase))
+        v_sep = drop * w * math.sin(phase)
+        if t_strike <= t_sep:
+            h_ring = h_en + drop * (1.0 - math.cos(min(w * t_strike, math.pi)))
+        else:
+            tau = t_strike - t_sep
+            h_ring = h_en + y_sep + v_sep * tau + 0.5 * accel * tau * tau
+    else:
+        h_ring = h_en + max(drop, 0.0)
+    tau = t_strike - t_pivot
+    h_free = h_en + 0.5 * accel * tau * tau
     h = max(h_free, h_ring)
     if depth_m is not None:
         h = min(h, depth_m)
-    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), s, h)
+    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h)
 
 
 @dataclass
@@ -165,11 +190,12 @@ def baseline_size_m(bearing, gap_s, shaft_hz):
 
 
 def corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker='completion',
-                     depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0):
+                     depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0,
+                     shaft_mass_kg=1.0):
     """Path-corrected size (metres) and its :class:`PathCorrection` (C2 theta_d formula)."""
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * gap_s
     corr = path_correction(bearing, gap_angle, shaft_hz, deflections, entry_marker, depth_m,
-                           defect_centre_angle_rad, extra_spacings)
+                           defect_centre_angle_rad, extra_spacings, shaft_mass_kg)
     theta = (gap_angle + extra_spacings * bearing.element_spacing_rad + corr.entry_pivot_rad
              + corr.exit_shortfall_rad)
     return theta * bearing.outer_race_radius_m, corr
@@ -177,39 +203,40 @@ def corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker='comple
 
 def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_used,
                   entry_marker='completion', depth_m=None, defect_centre_angle_rad=0.0,
-                  aliasing=None, sample_period_s=None):
+                  aliasing=None, sample_period_s=None, shaft_mass_kg=1.0,
+                  model_fraction=0.2):
     """
     Baseline and corrected size with uncertainty and the aliasing decision.
 
     ``aliasing`` is ``(beyond_one_spacing, score)`` from :func:`aliasing_decision` (None: not
     beyond). The uncertainty combines the standard error of the mean gap, the timing resolution
-    (a quarter sample) and the spread of the correction over +-50 % of the deflection.
+    (a quarter sample) and the change of the correction when the deflections and the shaft
+    mass are off by +-``model_fraction``.
     """
+    args = (entry_marker, depth_m, defect_centre_angle_rad)
     base = baseline_size_m(bearing, gap_s, shaft_hz)
-    corr_m, corr = corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker,
-                                    depth_m, defect_centre_angle_rad)
-    base_long = baseline_size_m(bearing, gap_s, shaft_hz) + (
-        bearing.element_spacing_rad * bearing.outer_race_radius_m)
-    long_m, _ = corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker, depth_m,
-                                 defect_centre_angle_rad, extra_spacings=1)
+    corr_m, corr = corrected_size_m(bearing, gap_s, shaft_hz, deflections, *args,
+                                    shaft_mass_kg=shaft_mass_kg)
+    spacing_m = bearing.element_spacing_rad * bearing.outer_race_radius_m
+    long_m, _ = corrected_size_m(bearing, gap_s, shaft_hz, deflections, *args,
+                                 extra_spacings=1, shaft_mass_kg=shaft_mass_kg)
     speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
     sem_s = 1.2533 * gap_spread_s / math.sqrt(max(passes_used, 1))
     resolution_s = 0.25 * (sample_period_s or 0.0)
-    lo = OperatingDeflections(0.5 * deflections.approach_m,
-                              0.5 * deflections.inner_ring_extra_drop_m,
-                              deflections.max_element_load_n)
-    hi = OperatingDeflections(1.5 * deflections.approach_m,
-                              1.5 * deflections.inner_ring_extra_drop_m,
-                              deflections.max_element_load_n)
-    model = 0.5 * abs(corrected_size_m(bearing, gap_s, shaft_hz, hi, entry_marker, depth_m,
-                                       defect_centre_angle_rad)[0]
-                      - corrected_size_m(bearing, gap_s, shaft_hz, lo, entry_marker, depth_m,
-                                         defect_centre_angle_rad)[0])
+    spread = []
+    for factor in (1.0 - model_fraction, 1.0 + model_fraction):
+        changed = OperatingDeflections(factor * deflections.approach_m,
+                                       factor * deflections.inner_ring_extra_drop_m,
+                                       deflections.max_element_load_n,
+                                       deflections.unloaded_stiffness_n_per_m)
+        spread.append(corrected_size_m(bearing, gap_s, shaft_hz, changed, *args,
+                                       shaft_mass_kg=factor * shaft_mass_kg)[0])
+    model = 0.5 * abs(spread[1] - spread[0])
     uncertainty = math.sqrt((speed * sem_s) ** 2 + (speed * resolution_s) ** 2 + model ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * gap_s, baseline_m=base,
-        corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base_long,
+        corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base + spacing_m,
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,
         details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s})

@@ -1,0 +1,113 @@
+"""
+`bearing-health bench estimate`: accuracy of the size estimator and its throughput.
+
+Prints, over a grid of simulated outer-race spalls (length, speed, load, slip, noise), the
+error and bias of the baseline and the path-corrected sizes side by side, per speed; the
+aliasing decision; the CWRU records' detection and size against their EDM diameters; and the
+time to analyse a 1 s window at 51.2 kHz.
+"""
+
+import itertools
+from pathlib import Path
+import time
+
+from bearing_health import sources
+from bearing_health.bearing import preset
+from bearing_health.estimator import estimate_recording
+from bearing_health.recording import Recording
+import numpy as np
+
+CWRU = {  # file: (rpm, fs_hz, EDM diameter in mm or None)
+    '1797_Normal.npz': (1797, 48000.0, None),
+    '1797_OR@6_7_DE48.npz': (1797, 48000.0, 0.178),
+    '1797_OR@6_21_DE48.npz': (1797, 48000.0, 0.533),
+    '1797_IR_7_DE48.npz': (1797, 48000.0, 0.178),
+    '1772_OR@6_7_DE12.npz': (1772, 12000.0, 0.178),
+    '1772_OR@6_21_DE12.npz': (1772, 12000.0, 0.533),
+    '1772_IR_7_DE12.npz': (1772, 12000.0, 0.178),
+}
+
+
+def _data_dir():
+    return Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'cwru'
+
+
+def _simulated(args):
+    try:
+        from bearing_health.defect import OuterRaceDefect
+        from bearing_health.dynamics import SimulationParams, simulate
+    except ImportError as error:
+        print(f'simulated grid: skipped ({error})')
+        return
+    if args.quick:
+        lengths, speeds, loads = (1.0, 3.0), (600.0, 1800.0, 3000.0), (2000.0,)
+    else:
+        lengths = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 20.0)
+        speeds = (300.0, 600.0, 1200.0, 1800.0, 3000.0, 3600.0)
+        loads = (500.0, 2000.0, 5000.0)
+    spacing_mm = preset('6205').element_spacing_rad * preset('6205').outer_race_radius_m * 1e3
+    rows = []
+    for length, rpm, load in itertools.product(lengths, speeds, loads):
+        params = SimulationParams(defect=OuterRaceDefect.from_mm(length, 0.3), shaft_rpm=rpm,
+                                  radial_load_n=load, slip_fraction=0.01, snr_db=15.0, seed=1)
+        duration = max(0.3, 30.0 / (rpm / 60.0 * 3.58))
+        try:
+            rec = simulate(params, duration)
+        except Exception as error:  # noqa: B902 - report and go on with the grid
+            print(f'  {length} mm {rpm:g} rpm {load:g} N: simulation failed ({error})')
+            continue
+        res = estimate_recording(rec)
+        rows.append((length, rpm, load, res.defect_size_mm, res.defect_size_mm_baseline,
+                     res.beyond_one_spacing, length > spacing_mm))
+    print('simulated 6205 spalls (0.3 mm deep, 1 % slip, 15 dB SNR): size error, % of length')
+    print(f'  {"rpm":>6} {"n":>3} {"corr MAE":>9} {"corr bias":>9} {"base MAE":>9} '
+          f'{"base bias":>9}')
+    for rpm in speeds:
+        sel = [r for r in rows if r[1] == rpm and r[0] >= 1.0 and np.isfinite(r[3])]
+        if not sel:
+            continue
+        corr = np.array([100 * (r[3] / r[0] - 1) for r in sel])
+        base = np.array([100 * (r[4] / r[0] - 1) for r in sel])
+        print(f'  {rpm:6.0f} {len(sel):3d} {np.mean(np.abs(corr)):9.1f} {np.mean(corr):9.1f} '
+              f'{np.mean(np.abs(base)):9.1f} {np.mean(base):9.1f}')
+    decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
+    if decided:
+        right = sum(r[5] == r[6] for r in decided)
+        print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
+              f'(the decision is still a placeholder: always "within one spacing")')
+
+
+def _cwru():
+    folder = _data_dir()
+    if not folder.is_dir():
+        print(f'CWRU: data folder absent ({folder})')
+        return
+    print('CWRU drive-end records (size vs EDM diameter; load unknown, 1000 N assumed):')
+    for name, (rpm, fs, edm) in CWRU.items():
+        rec = sources.read_input(folder / name, channel='DE', fs_hz=fs)
+        res = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0)
+        size = (f'{res.defect_size_mm:.2f} +- {res.uncertainty_mm:.2f} mm (baseline '
+                f'{res.defect_size_mm_baseline:.2f})' if res.passes_used else 'not sized')
+        print(f'  {name:24s} {res.fault_type:10s} conf {res.detection_confidence:.2f} '
+              f'BPFO {res.bpfo_hz:7.2f} Hz  {size}  EDM {edm if edm else "-"} mm')
+
+
+def _throughput():
+    from bearing_health.dynamics import simulate, SimulationParams
+    rec = simulate(SimulationParams(), 1.0)
+    estimate_recording(rec)
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        estimate_recording(Recording(signal=rec.signal, fs_hz=rec.fs_hz, shaft_hz=rec.shaft_hz,
+                                     load_n=rec.load_n, bearing=rec.bearing))
+        times.append(time.perf_counter() - start)
+    print(f'throughput: 1 s at {rec.fs_hz:g} Hz analysed in {1e3 * min(times):.0f} ms '
+          f'(median {1e3 * float(np.median(times)):.0f} ms; target <= 50 ms)')
+
+
+def run(args):
+    """Print the estimator benchmark figures."""
+    _cwru()
+    _throughput()
+    _simulated(args)
