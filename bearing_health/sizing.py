@@ -126,7 +126,8 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     phi_marker = pivot if entry_marker == 'completion' else 0.0
     # Time from the de-stress onset to the strike, and from de-stress completion.
     t_pivot = pivot / omega_c
-    t_strike = (gap_angle_rad + extra_spacings * bearing.element_spacing_rad + phi_marker) / omega_c
+    t_strike = (gap_angle_rad + extra_spacings * bearing.element_spacing_rad
+                + phi_marker) / omega_c
     t_strike = max(t_strike, t_pivot)
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
