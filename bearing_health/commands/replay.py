@@ -21,6 +21,8 @@ def add_arguments(parser):
                         help='wait until every topic has this many subscribers')
     parser.add_argument('--wait-timeout-s', type=number(0), default=10.0,
                         help='longest wait for subscribers, seconds')
+    parser.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                        help='publish topic FROM under the name TO (ROS remapping rule)')
     parser.add_argument('--quiet', action='store_true', help='no summary line')
 
 
@@ -31,7 +33,13 @@ def run(args):
 
     from bearing_health.nodes.tools import RawPlayer
 
-    rclpy.init()
+    ros_args = []
+    for rule in args.remap:
+        if ':=' not in rule:
+            from bearing_health.errors import ParameterError
+            raise ParameterError('--remap', rule, 'must read FROM:=TO')
+        ros_args += ['-r', rule]
+    rclpy.init(args=['replay', '--ros-args', *ros_args] if ros_args else None)
     node = None
     spinner = None
     executor = SingleThreadedExecutor()

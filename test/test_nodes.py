@@ -1,0 +1,391 @@
+"""
+The ROS 2 nodes over real DDS between separate processes (private ROS_DOMAIN_ID).
+
+Multi-process tests are marked ``slow`` and ``ros``; they share one listener node in this
+process and start the console scripts of the venv. In-process parameter tests are fast.
+"""
+
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from bearing_health import bags, chunks
+from bearing_health.bearing import preset
+from bearing_health.commands.demo import executable, stop_processes
+from bearing_health.diagnostics import ERROR, OK, parse_value, STALE, WARN
+from bearing_health.estimator import estimate_recording
+from bearing_health.recording import Recording
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+
+def private_domain():
+    """Use the run's ROS_DOMAIN_ID (the Makefile sets one) or a random private one."""
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(120, 200)))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+FS = 51200.0
+CHUNK = 4096
+DATA = Path(__file__).resolve().parents[1].parent / 'shared' / 'data'
+CWRU_RELAY = {'channel': 'DE', 'input_fs_hz': 48000.0, 'relay_shaft_rpm': 1797.0, 'units': 'g'}
+BEARING = preset('6205')
+
+
+def simulate(seconds, defect_mm, seed=0):
+    dynamics = pytest.importorskip('bearing_health.dynamics')
+    from bearing_health.defect import OuterRaceDefect
+    defect = OuterRaceDefect.from_mm(defect_mm, 0.3) if defect_mm else None
+    params = dynamics.SimulationParams(bearing=BEARING, defect=defect, shaft_rpm=1800.0,
+                                       radial_load_n=2000.0, fs_hz=FS, seed=seed)
+    return dynamics.Simulator(params), params
+
+
+def simulated_recording(seconds, defect_mm, seed=0):
+    simulator, params = simulate(seconds, defect_mm, seed)
+    signal_ = np.concatenate([simulator.next_chunk(CHUNK).signal
+                              for _ in range(int(np.ceil(seconds * FS / CHUNK)))])
+    return Recording(signal_[:int(seconds * FS)], FS, shaft_hz=params.shaft_hz,
+                     load_n=params.radial_load_n, bearing=BEARING)
+
+
+def offline(signal_, fs_hz=FS, shaft_hz=30.0, load_n=2000.0):
+    """Estimate ``signal_`` as the node does (same window, same operating point)."""
+    return estimate_recording(Recording(np.asarray(signal_, dtype=float), fs_hz,
+                                        shaft_hz=shaft_hz,
+                                        load_n=load_n, bearing=BEARING), bearing=BEARING,
+                              shaft_hz=shaft_hz, load_n=load_n).to_dict()
+
+
+def window_of(signal_, status):
+    """Return the samples of the window a status was estimated from (chunks from sample 0)."""
+    values = status.as_dict()
+    last = int(values['last_sequence'])
+    size = int(values['window_samples'])
+    end = min((last + 1) * CHUNK, len(signal_))
+    return signal_[end - size:end]
+
+
+class Harness:
+    """One rclpy listener in the test process, plus the node processes it starts."""
+
+    def __init__(self):
+        from bearing_health.nodes.tools import DiagnosticsListener
+        from rclpy.executors import SingleThreadedExecutor
+        private_domain()
+        self.statuses = []
+        self.lock = threading.Lock()
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.listener = DiagnosticsListener(self._on_status, node_name='test_listener',
+                                            context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.listener)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+        self.processes = []
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: B902 - shutting down
+                break
+
+    def _on_status(self, status, now):
+        with self.lock:
+            self.statuses.append((now, status))
+
+    def start(self, name, namespace, **parameters):
+        command = executable(name) + ['--ros-args', '-r', f'__ns:={namespace}']
+        for key, value in parameters.items():
+            command += ['-p', f'{key}:={value}']
+        process = subprocess.Popen(command, env=dict(os.environ), stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True)
+        self.processes.append(process)
+        return process
+
+    def run_cli(self, *args, timeout=60):
+        return subprocess.Popen([str(Path(sys.executable).parent / 'bearing-health'), *args],
+                                env=dict(os.environ), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+
+    def wait_for(self, predicate, timeout_s, since=0.0):
+        """Return the first (time, status) after ``since`` satisfying ``predicate``."""
+        deadline = time.monotonic() + timeout_s
+        seen = 0
+        while time.monotonic() < deadline:
+            with self.lock:
+                items = self.statuses[seen:]
+                seen = len(self.statuses)
+            for stamp, status in items:
+                if stamp >= since and predicate(status):
+                    return stamp, status
+            time.sleep(0.05)
+        with self.lock:
+            last = [status.one_line() for _, status in self.statuses[-6:]]
+        errors = [process.stderr.read() if process.poll() is not None else 'running'
+                  for process in self.processes]
+        raise AssertionError(f'no matching status in {timeout_s} s; last: {last}; '
+                             f'processes: {errors}')
+
+    def close(self):
+        stop_processes(self.processes)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.listener.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=2.0)
+
+
+@pytest.fixture
+def harness():
+    made = Harness()
+    yield made
+    made.close()
+
+
+def named(prefix):
+    return lambda status: status.name.startswith(prefix)
+
+
+def has_estimate(prefix):
+    return lambda status: (status.name.startswith(prefix) and
+                           'last_sequence' in status.as_dict())
+
+
+def value(status, key):
+    return parse_value(status.as_dict()[key])
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_simulated_pair_reports_the_offline_estimate_then_stale(harness):
+    stale_timeout_s = 2.0
+    harness.start('defect_estimator', '/sim', window_s=1.0, period_s=1.0,
+                  stale_timeout_s=stale_timeout_s, bearing_id='de')
+    source = harness.start('vibration_source', '/sim', mode='simulate',
+                           defect_length_mm=2.0, defect_depth_mm=0.3, shaft_rpm=1800.0,
+                           radial_load_n=2000.0, chunk_samples=CHUNK, seed=0)
+    _, status = harness.wait_for(has_estimate('sim/defect_estimator: de'), 120)
+    assert status.level in (WARN, ERROR)
+    assert status.hardware_id and 'estimator_message' in status.as_dict()
+    # Re-simulate the same stream offline and estimate the same window.
+    simulator, _ = simulate(0, 2.0)
+    last = value(status, 'last_sequence')
+    stream = np.concatenate([simulator.next_chunk(CHUNK).signal for _ in range(last + 1)])
+    expected = offline(window_of(stream, status))
+    assert expected['fault_detected'] and value(status, 'fault_detected')
+    assert value(status, 'defect_size_mm') == pytest.approx(expected['defect_size_mm'],
+                                                            rel=1e-9)
+    assert value(status, 'chunks_lost') == 0
+    # Stop the source cleanly; the status turns STALE within stale_timeout_s.
+    stopped = time.monotonic()
+    source.send_signal(signal.SIGINT)
+    assert source.wait(timeout=10) == 0
+    stamp, _ = harness.wait_for(lambda s: s.name.startswith('sim/') and s.level == STALE,
+                                stale_timeout_s + 3.0, since=stopped)
+    assert stamp - stopped <= stale_timeout_s + 1.5
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_three_namespaced_pairs_report_independently(harness, tmp_path):
+    cwru = DATA / 'cwru'
+    if not cwru.is_dir():
+        pytest.skip('CWRU data folder absent')
+    from bearing_health.sources import read_input
+    simulated = tmp_path / 'simulated.npz'
+    simulated_recording(2.5, 2.0).save_npz(simulated)
+    cases = {  # namespace: (input, relay parameters, fs, shaft_hz, faulty)
+        '/line1/m1': (simulated, {}, FS, 30.0, True),
+        '/line1/m2': (cwru / '1797_Normal.npz', CWRU_RELAY, 48000.0, 1797 / 60, False),
+        '/line2/m1': (cwru / '1797_OR@6_21_DE48.npz', CWRU_RELAY, 48000.0, 1797 / 60, True),
+    }
+    for index, (namespace, case) in enumerate(cases.items()):
+        harness.start('defect_estimator', namespace, window_s=1.0, period_s=0.5,
+                      bearing_id=f'b{index}', stale_timeout_s=30.0)
+        harness.start('vibration_source', namespace, mode='relay', input_path=str(case[0]),
+                      chunk_samples=CHUNK, wait_for_subscribers=1, **case[1])
+    for namespace, (path, relay, fs_hz, shaft_hz, faulty) in cases.items():
+        prefix = namespace.lstrip('/') + '/defect_estimator: '
+        _, status = harness.wait_for(has_estimate(prefix), 90)
+        signal_ = read_input(path, channel='DE' if relay else None,
+                             fs_hz=fs_hz if relay else None).signal
+        expected = offline(window_of(signal_, status), fs_hz=fs_hz, shaft_hz=shaft_hz,
+                           load_n=None if relay else 2000.0)
+        assert bool(value(status, 'fault_detected')) == bool(expected['fault_detected'])
+        assert value(status, 'defect_size_mm') == expected['defect_size_mm']
+        assert status.level == (WARN if faulty else OK) or (faulty and status.level == ERROR)
+        assert status.name.startswith(prefix) and namespace in status.hardware_id
+        assert value(status, 'fs_hz') == fs_hz
+
+
+def _publish_stream(node, publisher, messages, gap_s=0.01):
+    deadline = time.monotonic() + 30
+    while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    for message in messages:
+        publisher.publish(message)
+        time.sleep(gap_s)
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_malformed_dropped_and_reordered_chunks_are_counted(harness):
+    import std_msgs.msg
+    from std_msgs.msg import Float64MultiArray
+    harness.start('defect_estimator', '/bad', window_s=1.0, period_s=0.5, min_window_s=0.5,
+                  reorder_depth=2, max_chunk_samples=8192)
+    recording = simulated_recording(2.0, 2.0)
+    signal_ = recording.signal
+    valid = {}
+    for sequence, (start, stop) in enumerate(chunks.split_samples(signal_.size, CHUNK)):
+        valid[sequence] = chunks.encode_chunk(
+            signal_[start:stop], FS, start_time_ns=round(start * 1e9 / FS), sequence=sequence,
+            shaft_hz=30.0, load_n=2000.0, types=std_msgs.msg)
+    order = [0, 1, 2, 3, 4, 6, 7, 9, 8, 10, 11, 11] + list(range(12, len(valid)))
+    bad = []
+    wrong_version = chunks.encode_chunk(np.ones(16), FS, types=std_msgs.msg)
+    wrong_version.data[chunks.I_VERSION] = 7.0
+    nan = chunks.encode_chunk(np.r_[np.ones(8), np.nan], FS, types=std_msgs.msg)
+    oversized = chunks.encode_chunk(np.ones(10_000), FS, types=std_msgs.msg)
+    no_layout = Float64MultiArray(data=[1.0, 2.0, 3.0])
+    bad = [wrong_version, nan, oversized, no_layout, Float64MultiArray()]
+    stream = [valid[sequence] for sequence in order]
+    for index, message in enumerate(bad):
+        stream.insert(3 + 3 * index, message)
+    node = rclpy.create_node('test_publisher', context=harness.context)
+    try:
+        from bearing_health.nodes._common import CHUNK_QOS
+        publisher = node.create_publisher(Float64MultiArray, '/bad/vibration', CHUNK_QOS)
+        _publish_stream(node, publisher, stream)
+        _, status = harness.wait_for(
+            lambda s: (s.name.startswith('bad/') and 'last_sequence' in s.as_dict() and
+                       value(s, 'last_sequence') == len(valid) - 1), 60)
+    finally:
+        node.destroy_node()
+    counters = {key: value(status, key) for key in ('chunks_received', 'chunks_used',
+                                                    'chunks_lost', 'duplicates',
+                                                    'out_of_order', 'malformed')}
+    assert counters == {'chunks_received': len(order), 'chunks_used': len(valid) - 1,
+                        'chunks_lost': 1, 'duplicates': 1, 'out_of_order': 1, 'malformed': 5}
+    reasons = dict(item.split('=') for item in status.as_dict()['malformed_reasons'].split(','))
+    assert reasons == {'wrong_version': '1', 'non_finite': '1', 'oversized': '1',
+                       'wrong_layout': '1', 'empty': '1'}
+    assert 'malformed' in status.message and 'lost' in status.message
+    # The window holds only data after the gap, and its estimate equals the offline one.
+    assert value(status, 'first_sequence') >= 6
+    expected = offline(window_of(signal_, status))
+    assert value(status, 'defect_size_mm') == pytest.approx(expected['defect_size_mm'],
+                                                            rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_record_replay_estimate_equals_offline(harness, tmp_path):
+    recording = simulated_recording(1.2, 2.0)
+    npz = tmp_path / 'input.npz'
+    recording.save_npz(npz)
+    harness.start('defect_estimator', '/replayed', window_s=2.0, min_window_s=0.5,
+                  period_s=0.5)
+    n_chunks = len(chunks.split_samples(recording.signal.size, CHUNK))
+    recorders = {storage: harness.run_cli('record', '--topic', '/rec/vibration', '--out',
+                                          str(tmp_path / storage), '--storage', storage,
+                                          '--count', str(n_chunks), '--quiet')
+                 for storage in bags.STORAGES}
+    harness.start('vibration_source', '/rec', mode='relay', input_path=str(npz),
+                  chunk_samples=CHUNK, wait_for_subscribers=2, exit_when_done=True)
+    for recorder in recorders.values():
+        assert recorder.wait(timeout=90) == 0, recorder.stderr.read()
+    mcap, sqlite = ([(m.topic, m.data) for m in bags.iter_raw_messages(tmp_path / storage)]
+                    for storage in bags.STORAGES)
+    assert len(mcap) == n_chunks and mcap == sqlite
+    bag = tmp_path / 'sqlite3'
+    replay = harness.run_cli('replay', str(bag), '--rate', '2.0', '--wait-for-subscribers',
+                             '1', '--remap', '/rec/vibration:=/replayed/vibration', '--quiet')
+    assert replay.wait(timeout=60) == 0, replay.stderr.read()
+    _, status = harness.wait_for(
+        lambda s: (s.name.startswith('replayed/') and 'last_sequence' in s.as_dict() and
+                   value(s, 'last_sequence') == n_chunks - 1), 30)
+    from_bag = bags.read_vibration_bag(bag)
+    np.testing.assert_array_equal(from_bag.signal,
+                                  recording.signal.astype(np.float32).astype(float))
+    assert value(status, 'window_samples') == from_bag.signal.size
+    expected = estimate_recording(from_bag, bearing=BEARING).to_dict()
+    for key in ('defect_size_mm', 'detection_confidence', 'bpfo_hz', 'uncertainty_mm'):
+        assert value(status, key) == expected[key], key
+
+
+@pytest.fixture
+def context():
+    private_domain()
+    made = rclpy.Context()
+    rclpy.init(context=made)
+    yield made
+    rclpy.try_shutdown(context=made)
+
+
+@pytest.mark.ros
+def test_estimator_parameters_reject_invalid_values_and_keep_old_ones(context):
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes.defect_estimator import DefectEstimator
+    node = DefectEstimator(context=context, parameter_overrides=[
+        Parameter('bearing_id', value='de'), Parameter('warn_size_mm', value=1.5)])
+    try:
+        assert node.status_name == 'defect_estimator: de'
+        result = node.set_parameters([Parameter('warn_size_mm', value=5.0)])[0]
+        assert not result.successful and 'error_size_mm' in result.reason
+        assert node.get_parameter('warn_size_mm').value == 1.5
+        assert node.thresholds.warn_size_mm == 1.5
+        result = node.set_parameters([Parameter('window_s', value=1000.0)])[0]
+        assert not result.successful and node.get_parameter('window_s').value == 1.0
+        result = node.set_parameters([Parameter('bearing', value='no_such_bearing')])[0]
+        assert not result.successful and 'one of' in result.reason
+        result = node.set_parameters([Parameter('min_window_s', value=5.0)])[0]
+        assert not result.successful and 'window_s' in result.reason
+        assert node.set_parameters([Parameter('window_s', value=2.0)])[0].successful
+        assert node.window_s == 2.0
+        assert node.current_status().message == 'Node starting up'
+    finally:
+        node.close()
+        node.destroy_node()
+
+
+@pytest.mark.ros
+def test_source_live_changes_reach_the_simulator(context):
+    from rclpy.parameter import Parameter
+    pytest.importorskip('bearing_health.dynamics')
+    from bearing_health.nodes.vibration_source import VibrationSource
+    node = VibrationSource(context=context, parameter_overrides=[
+        Parameter('chunk_samples', value=512), Parameter('wait_for_subscribers', value=1)])
+    try:
+        assert node.set_parameters([Parameter('shaft_rpm', value=1200.0)])[0].successful
+        assert node.simulator.params.shaft_rpm == 1200.0
+        assert node.set_parameters([Parameter('defect_length_mm', value=0.0)])[0].successful
+        assert node.simulator.params.defect is None
+        result = node.set_parameters([Parameter('defect_length_mm', value=90.0)])[0]
+        assert not result.successful and 'length_m' in result.reason
+        assert node.get_parameter('defect_length_mm').value == 0.0
+        result = node.set_parameters([Parameter('shaft_rpm', value=-5.0)])[0]
+        assert not result.successful and node.simulator.params.shaft_rpm == 1200.0
+        assert not node.set_parameters([Parameter('mode', value='relay')])[0].successful
+    finally:
+        node.close()
+        node.destroy_node()
+
+
+@pytest.mark.ros
+def test_bad_startup_parameter_is_one_line_exit_2():
+    private_domain()
+    command = executable('defect_estimator') + ['--ros-args', '-p', 'warn_size_mm:=500.0']
+    done = subprocess.run(command, env=dict(os.environ), capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2
+    assert 'warn_size_mm' in done.stderr and 'Traceback' not in done.stderr
