@@ -130,8 +130,10 @@ def run(args):
           f' {ivp_cpu:.2f} s CPU, {nfev} evaluations; speed ratio {ivp_cpu / cpu_f:.0f}x '
           f'(fast model), {ivp_cpu / cpu_full:.0f}x (full model, same fixed-step integrator); '
           f'RMS difference solve_ivp vs full fixed-step {100 * _rms_error(ref_ivp, ivp):.2f} %')
-    start = _second_process_start()
-    print(f'second-process start with cached JIT (import + 5 ms simulation): {start:.2f} s')
+    start, inside, floor = _second_process_start()
+    print(f'second-process start with cached JIT (import + 5 ms simulation): {inside:.2f} s '
+          f'in-process, {start:.2f} s including the interpreter; numba alone (import + first '
+          f'call of one cached function): {floor:.2f} s in-process')
     if quick:
         return 0
     print('entry-exit angle / defect angle (median over passes, 0.3 mm deep, 1 s each):')
@@ -148,12 +150,22 @@ def run(args):
     return 0
 
 
+FLOOR_SCRIPT = ('import time; t = time.perf_counter(); import numba; '
+                'from bearing_health.defect import _wrap; _wrap(1.0); '
+                'print(time.perf_counter() - t)')
+
+
 def _second_process_start():
+    """Return (wall incl. interpreter, in-process, numba floor in-process), best of three."""
     env = dict(os.environ)
-    best = math.inf
-    for _ in range(2):
+    best, inside, floor = math.inf, math.inf, math.inf
+    for _ in range(3):
         started = time.perf_counter()
-        subprocess.run([sys.executable, '-c', START_SCRIPT], check=True, env=env,
-                       capture_output=True, text=True)
+        done = subprocess.run([sys.executable, '-c', START_SCRIPT], check=True, env=env,
+                              capture_output=True, text=True)
         best = min(best, time.perf_counter() - started)
-    return best
+        inside = min(inside, float(done.stdout.split()[-1]))
+        done = subprocess.run([sys.executable, '-c', FLOOR_SCRIPT], check=True, env=env,
+                              capture_output=True, text=True)
+        floor = min(floor, float(done.stdout.split()[-1]))
+    return best, inside, floor

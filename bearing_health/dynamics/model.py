@@ -19,10 +19,13 @@ Numerics (A6, our choices):
 
 * rings and resonator: classical RK4 at a macro step H (a whole fraction of the output sample
   interval; omega_max H <= 0.35 for the highest structural mode, the pedestal-resonator mode);
-* elements away from the defect are quasi-static (massless): their force is the series contact
+* elements away from the defect are quasi-static: their force is the series contact
   K_s <delta>^n (K_s of physics.md A2, minus the centrifugal/gravity share w F, w =
-  K_i^(1/n) / (K_i^(1/n) + K_o^(1/n))), linearised in the ring displacement once per macro step at
-  the mid-step cage angle (the rings move nanometres per step against micrometre deflections);
+  K_i^(1/n) / (K_i^(1/n) + K_o^(1/n))) plus the series contact damping (c / 2) d(delta)/dt, and
+  their radial inertia is added to the rings' mass matrix along e_r; all of it is linearised in
+  the ring displacement once per output sample at the mid-sample cage angle, with the rate of
+  change from the cage rotation (the rings move nanometres per sample against micrometre
+  deflections);
 * elements near the defect (a window from just before the entry corner to a few damping times
   after the exit) integrate their radial DOF with velocity Verlet sub-steps h = H / n_sub
   (omega_element h <= 0.3), against the ring motion predicted by a second-order Taylor expansion
@@ -136,6 +139,8 @@ STATUS_RUNAWAY = 2
 STATUS_EVENTS_FULL = 3
 
 TWO_PI = 2.0 * math.pi
+N_LIN = 16
+LIN_SIZE = N_LIN + 16
 EXIT_NT_THRESHOLD = 1e-6
 DESTRESS_FRACTION = 0.1
 
@@ -273,15 +278,21 @@ def ring_derivative(y, dy, lin, nodes, dt_lin, cfg):
     """
     Return the derivative of the 10 ring states (x_s, y_s, x_p, y_p, y_b and their velocities).
 
-    ``lin`` = [G0x, G0y, e0x, e0y, Jxx, Jxy, Jyy, Cx, Cy, dG0x/dt, dG0y/dt]: linearised
-    massless-element force on the shaft (-G) and pedestal (+G + C), ``dt_lin`` the time from the
-    linearisation instant; ``nodes`` = forces of the integrated elements on the shaft (x, y)
-    and pedestal (x, y).
+    ``lin`` = [G0x, G0y, e0x, e0y, Jxx, Jxy, Jyy, Cx, Cy, dG0x/dt, dG0y/dt, Dxx, Dxy, Dyy,
+    Grx, Gry, inverse 4x4 mass matrix of (x_s, y_s, x_p, y_p) row by row] (D: contact damping
+    on the relative ring velocity, Gr: its part from the rolling): linearised massless-element
+    force on the shaft (-G) and pedestal (+G + C); ``dt_lin`` the time from the linearisation
+    instant; ``nodes`` = forces of the integrated elements on the shaft (x, y) and pedestal
+    (x, y).
     """
     ex = y[XS] - y[XP] - lin[2]
     ey = y[YS] - y[YP] - lin[3]
-    gx = lin[0] + lin[4] * ex + lin[5] * ey + lin[9] * dt_lin
-    gy = lin[1] + lin[5] * ex + lin[6] * ey + lin[10] * dt_lin
+    dvx = y[5] - y[7]
+    dvy = y[6] - y[8]
+    gx = (lin[0] + lin[4] * ex + lin[5] * ey + lin[9] * dt_lin + lin[11] * dvx + lin[12] * dvy
+          + lin[14])
+    gy = (lin[1] + lin[5] * ex + lin[6] * ey + lin[10] * dt_lin + lin[12] * dvx + lin[13] * dvy
+          + lin[15])
     g = cfg[GRAV]
     fsx = -gx + nodes[0] + cfg[F_LX] - cfg[K_S] * y[XS] - cfg[C_S] * y[5]
     fsy = -gy + nodes[1] + cfg[F_LY] - cfg[K_S] * y[YS] - cfg[C_S] * y[6] - cfg[M_S] * g
@@ -291,10 +302,12 @@ def ring_derivative(y, dy, lin, nodes, dt_lin, cfg):
            - cfg[M_P] * g)
     for k in range(5):
         dy[k] = y[5 + k]
-    dy[5] = fsx * cfg[INV_MS]
-    dy[6] = fsy * cfg[INV_MS]
-    dy[7] = fpx * cfg[INV_MP]
-    dy[8] = fpy * cfg[INV_MP]
+    # Ring accelerations through the inverse mass matrix (ring masses plus the quasi-static
+    # elements' inertia, see _linearise).
+    for r in range(4):
+        base = N_LIN + 4 * r
+        dy[5 + r] = (lin[base] * fsx + lin[base + 1] * fsy + lin[base + 2] * fpx
+                     + lin[base + 3] * fpy)
     dy[9] = -spring_r * cfg[INV_MR] - g
 
 
@@ -309,10 +322,17 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
     ex = y[XS] - y[XP]
     ey = y[YS] - y[YP]
     omega = cfg[OMEGA_C]
-    for k in range(11):
+    for k in range(N_LIN):
         lin[k] = 0.0
     lin[2] = ex
     lin[3] = ey
+    # Mass matrix: the quasi-static element moves with u' = w s_r' + (1 - w) p_r' when loaded
+    # (w = inner share of the series compliance split) and with the outer ring when not, so its
+    # radial inertia m_b adds A = m_b a a^T along e_r (a = (w, 1 - w) resp. (0, 1)) to the rings.
+    # A is grams against kilograms: M^-1 = D^-1 - D^-1 A D^-1 to first order.
+    for k in range(16):
+        lin[N_LIN + k] = 0.0
+    m_b = cfg[M_B]
     for j in range(elf.shape[0]):
         if eli[j, DYN] == 1:
             continue
@@ -320,8 +340,28 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
         c = math.cos(theta)
         s = math.sin(theta)
         q_in, q_out, tangent = massless_force(c, s, ex, ey, cfg)
+        a_s = cfg[W_SPLIT] if q_in > 0.0 else 0.0
+        a_p = 1.0 - a_s
+        for r in range(2):
+            d_r = c if r == 0 else s
+            for col in range(2):
+                dd = m_b * d_r * (c if col == 0 else s)
+                lin[N_LIN + 4 * r + col] += dd * a_s * a_s
+                lin[N_LIN + 4 * r + 2 + col] += dd * a_s * a_p
+                lin[N_LIN + 4 * (2 + r) + col] += dd * a_s * a_p
+                lin[N_LIN + 4 * (2 + r) + 2 + col] += dd * a_p * a_p
         qi_rec[j] = q_in
         qo_rec[j] = q_out
+        if q_in > 0.0:
+            # Contact damping of the two contacts in series (c / 2) on d(delta)/dt =
+            # (s' - p') . e_r + omega e . e_t, as in the integrated elements.
+            damp = 0.5 * cfg[C_CONT]
+            lin[11] += damp * c * c
+            lin[12] += damp * c * s
+            lin[13] += damp * s * s
+            roll = damp * omega * (-ex * s + ey * c)
+            lin[14] += roll * c
+            lin[15] += roll * s
         lin[0] += q_in * c
         lin[1] += q_in * s
         lin[4] += tangent * c * c
@@ -333,6 +373,14 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
         dq = tangent * (-ex * s + ey * c)
         lin[9] += omega * (dq * c - q_in * s)
         lin[10] += omega * (dq * s + q_in * c)
+    for r in range(4):
+        inv_r = cfg[INV_MS] if r < 2 else cfg[INV_MP]
+        for col in range(4):
+            inv_c = cfg[INV_MS] if col < 2 else cfg[INV_MP]
+            value = -lin[N_LIN + 4 * r + col] * inv_r * inv_c
+            if r == col:
+                value += inv_r
+            lin[N_LIN + 4 * r + col] = value
 
 
 @numba.njit(cache=True)
@@ -493,7 +541,7 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
     mid_b = (n_sub + 1) // 2
     w_mid = 1.0 if mid_a == mid_b else 0.5
     dt_sample = big_h * n_macro
-    lin = np.zeros(11)
+    lin = np.zeros(LIN_SIZE)
     node0 = np.zeros(4)
     node_mid = np.zeros(4)
     node_end = np.zeros(4)
@@ -646,7 +694,9 @@ def full_rhs(t, state, cfg, dparams, floor_theta, floor_depth, offsets, k0, jitt
     z = offsets.shape[0]
     out = np.zeros(state.shape[0])
     nodes = np.zeros(4)
-    lin = np.zeros(11)
+    lin = np.zeros(LIN_SIZE)
+    for r in range(4):
+        lin[N_LIN + 5 * r] = cfg[INV_MS] if r < 2 else cfg[INV_MP]
     y = state[:N_RING]
     phi = phi0 + cfg[OMEGA_C] * t
     for j in range(z):
