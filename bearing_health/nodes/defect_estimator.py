@@ -93,6 +93,7 @@ class DefectEstimator(Node):
         self._new_data = False
         self._last_level = None
         self._last_diag_s = 0.0
+        self._last_estimate_diag_s = 0.0
         self.add_on_set_parameters_callback(self._on_parameters)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
@@ -219,7 +220,8 @@ class DefectEstimator(Node):
             with self._lock:
                 self.monitor.estimate_ready(result, time.monotonic(), info)
             self._publish_estimate(result, info)
-            if time.monotonic() - self._last_diag_s >= 0.5 * self._diag_period:
+            if time.monotonic() - self._last_estimate_diag_s >= 0.5 * self._diag_period:
+                self._last_estimate_diag_s = time.monotonic()
                 self.publish_diagnostics()
 
     def _publish_estimate(self, result, info):
@@ -240,8 +242,8 @@ class DefectEstimator(Node):
 
     # -- diagnostics --------------------------------------------------------------------
     def _heartbeat(self):
-        # About one status per diagnostics_period_s (diagnostic_updater's rate); a fresh
-        # estimate goes out at once unless a status left less than half a period ago.
+        # At least one status per diagnostics_period_s (diagnostic_updater's rate); a fresh
+        # estimate goes out at once (at most two per period), so latency stays low.
         if time.monotonic() - self._last_diag_s >= self._diag_period - 0.05:
             self.publish_diagnostics()
 
