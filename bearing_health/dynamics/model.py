@@ -36,7 +36,7 @@ Numerics (A6, our choices):
 
 import math
 
-from bearing_health.defect import outer_contact
+from bearing_health.defect import _segment_contact, outer_contact
 import numba
 import numpy as np
 
@@ -141,7 +141,6 @@ STATUS_EVENTS_FULL = 3
 TWO_PI = 2.0 * math.pi
 N_LIN = 16
 LIN_SIZE = N_LIN + 16
-EXIT_NT_THRESHOLD = 1e-6
 DESTRESS_FRACTION = 0.1
 
 
@@ -426,7 +425,7 @@ def _switch_in(j, theta, y, u, du, elf, cfg, dparams, floor_theta, floor_depth):
 
 
 @numba.njit(cache=True)
-def _track(j, rel, t_prev, h, theta, pen, n_t, q_out, elf, eli, cfg):
+def _track(j, rel, t_prev, h, theta, pen, n_t, q_out, elf, eli, cfg, rho, dparams):
     """Ground-truth bookkeeping of one element's pass over the defect (one sub-step)."""
     state = eli[j, PSTATE]
     entry_rel = cfg[ENTRY_REL]
@@ -437,27 +436,34 @@ def _track(j, rel, t_prev, h, theta, pen, n_t, q_out, elf, eli, cfg):
         elf[j, E_TH] = _wrap(cfg[CENTRE] + entry_rel)
         elf[j, E_Q] = elf[j, PREV_QO]
         elf[j, D_T] = np.nan
+        elf[j, PREV_NT] = -1.0
         eli[j, PSTATE] = 2
         state = 2
     if state == 2:
         if math.isnan(elf[j, D_T]) and q_out < DESTRESS_FRACTION * elf[j, E_Q]:
             elf[j, D_T] = t_prev + h
-        if pen > 0.0 and n_t < -EXIT_NT_THRESHOLD and rel > entry_rel:
+        # First contact with the exit wall / corner: the kernel's own segment distance to the
+        # exit wall (foot to corner), so that it is seen even while the element still rests on
+        # the entry corner (a defect shorter than the contact footprint).
+        centre = cfg[CENTRE]
+        wall_pen, wn_r, wn_t = _segment_contact(
+            rho, cfg[R_EL], centre + rel, centre + _wrap(dparams[4] - centre),
+            dparams[6] + dparams[5], centre + _wrap(dparams[2] - centre), dparams[6])
+        if wall_pen > 0.0 and rel > entry_rel:
             frac = 1.0
-            if elf[j, PREV_PEN] <= 0.0:
-                frac = -elf[j, PREV_PEN] / (pen - elf[j, PREV_PEN])
-            elif elf[j, PREV_NT] >= -EXIT_NT_THRESHOLD:
-                frac = elf[j, PREV_NT] / (elf[j, PREV_NT] - n_t)
+            if elf[j, PREV_NT] < 0.0:
+                frac = -elf[j, PREV_NT] / (wall_pen - elf[j, PREV_NT])
             elf[j, X_T] = t_prev + frac * h
             elf[j, X_TH] = _wrap(theta - cfg[OMEGA_C] * (1.0 - frac) * h)
             elf[j, PEAK] = q_out
             eli[j, PSTATE] = 3
+        else:
+            elf[j, PREV_NT] = wall_pen  # exit-wall approach of the previous sub-step
     elif state == 3:
         if q_out > elf[j, PEAK]:
             elf[j, PEAK] = q_out
     elf[j, PREV_REL] = rel
     elf[j, PREV_PEN] = pen
-    elf[j, PREV_NT] = n_t
     elf[j, PREV_QO] = q_out
 
 
@@ -630,8 +636,11 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
                         duj = half_v + 0.5 * h * acc
                         aj = acc
                         if eli[j, PSTATE] > 0:
+                            rho = cfg[R_PITCH] + uj - (
+                                (y[XP] + y[7] * tau + k1[7] * half_tau2) * c
+                                + (y[YP] + y[8] * tau + k1[8] * half_tau2) * s)
                             _track(j, _wrap(th_o - cfg[CENTRE]), t_step + tau - h, h, th_o, pen,
-                                   n_t, q_out, elf, eli, cfg)
+                                   n_t, q_out, elf, eli, cfg, rho, dparams)
                         if q == mid_a or q == mid_b:
                             _add_force(node_mid, q_in, q_out, n_r, n_t, c, s, w_mid)
                     _add_force(node_end, q_in, q_out, n_r, n_t, c, s, 1.0)
