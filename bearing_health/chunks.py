@@ -126,7 +126,7 @@ class Chunk:
 
     @property
     def end_time_ns(self):
-        """Return the time just after the last sample (start of the next chunk), integer nanoseconds."""
+        """Return the time just after the last sample (next chunk's start), integer ns."""
         return self.start_time_ns + round(len(self.samples) * 1e9 / self.fs_hz)
 
 

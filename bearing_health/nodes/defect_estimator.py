@@ -22,7 +22,7 @@ from bearing_health.chunks import ChunkAssembler, MalformedChunkError
 from bearing_health.diagnostics import BearingMonitor, DiagnosticThresholds
 from bearing_health.errors import BearingHealthError
 from bearing_health.estimator import estimate_recording
-from bearing_health.nodes._common import (accepted, CHUNK_QOS, check_choice, declare,
+from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare,
                                           DIAGNOSTICS_QOS, rejected, run_node)
 from bearing_health.recording import Recording
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

@@ -73,7 +73,7 @@ class RawRecorder(Node):
         super().__init__(node_name, **kwargs)
         self.writer = writer
         self.wanted = [self.resolve_topic_name(topic) for topic in topics]
-        self.count = {topic: 0 for topic in self.wanted}
+        self.count = dict.fromkeys(self.wanted, 0)
         self._connections = {}
         self._raw_subscriptions = {}
         self._lock = threading.Lock()

@@ -21,8 +21,8 @@ from bearing_health import bearing as bearing_module
 from bearing_health import chunks
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import BearingHealthError
-from bearing_health.nodes._common import (accepted, CHUNK_QOS, check_choice, declare, rejected,
-                                          run_node)
+from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare,
+                                          rejected, run_node)
 import numpy as np
 from rclpy.node import Node
 import std_msgs.msg
@@ -143,7 +143,7 @@ class VibrationSource(Node):
 
     def _load_recording(self):
         if not self.input_path:
-            raise BearingHealthError('input_path = \'\': relay mode needs a file or bag')
+            raise BearingHealthError("input_path = '': relay mode needs a file or bag")
         path = Path(self.input_path)
         if path.is_dir() or path.suffix in ('.mcap', '.db3'):
             from bearing_health.bags import read_vibration_bag
@@ -285,4 +285,3 @@ def main(args=None):
 
 if __name__ == '__main__':
     raise SystemExit(main())
-
