@@ -33,17 +33,19 @@ class EstimatorOptions:
 
     ``speed_tolerance``: fraction searched around the given shaft speed for the fault lines.
     ``error_size_mm``: a detected defect at least this long raises the level to ERROR.
-    ``entry_marker``: what the detected entry pulse marks ('completion' of the de-stress, or
-    'onset'). ``depth_mm``: known spall depth (caps the drop); None = unknown.
+    ``entry_marker``: what the detected entry event marks ('onset' of the de-stress, the
+    element centre crossing the entry edge, as :mod:`bearing_health.events` detects it and the
+    simulator's truth confirms; or 'completion'). ``depth_mm``: known spall depth (caps the drop); None = unknown.
     ``defect_angle_from_load_deg``: assumed spall position from the load-zone centre.
     ``max_analysis_s``: longest stretch analysed (the first part of the recording).
     ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that pushes
     the element into the spall (physics.md A3; SR 2008 use about 1 kg).
+    ``kurtogram_levels``, ``max_ar_order``: depth of the kurtogram and the largest AR order.
     """
 
     speed_tolerance: float = 0.015
     error_size_mm: float = 3.0
-    entry_marker: str = 'completion'
+    entry_marker: str = 'onset'
     depth_mm: float = None
     defect_angle_from_load_deg: float = 0.0
     max_analysis_s: float = 10.0
@@ -52,6 +54,8 @@ class EstimatorOptions:
     default_load_n: float = DEFAULT_LOAD_N
     shaft_mass_kg: float = 1.0
     size_events: bool = True
+    kurtogram_levels: int = 5
+    max_ar_order: int = 40
 
 
 @dataclass
@@ -78,6 +82,7 @@ class Estimate:
     level: str = LEVEL_OK
     message: str = ''
     extra: dict = field(default_factory=dict)
+    evidence: dict = field(default=None, repr=False, compare=False)
 
     def to_dict(self):
         """Plain JSON-friendly dict (NaN becomes None)."""
@@ -189,22 +194,27 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if 0.5 * fs < nyquist_needed:
         raise SignalError(f'sample rate {fs:g} Hz is too low for the fault lines '
                           f'(need > {2 * nyquist_needed:.0f} Hz)')
-    whitened, ar = sig.whiten(x)
+    whitened, ar = sig.whiten(x, max_order=opt.max_ar_order)
+    spectrum = np.fft.rfft(whitened)
     max_env_hz = min(0.5 * fs, 5.0 * ff.bpfi_hz + 2 * shaft_hz)
-    kurt = sig.fast_kurtogram(whitened, fs, max_level=6, min_hz=max(2 * max_env_hz, 0.0))
+    kurt = sig.fast_kurtogram(whitened, fs, max_level=opt.kurtogram_levels,
+                              min_hz=max(2 * max_env_hz, 0.0), spectrum=spectrum)
     decisions = []
     for band in (kurt.band_hz, None):
-        env = sig.squared_envelope(whitened, fs, band)
+        env = np.abs(sig.analytic_band_rfft(spectrum, whitened.size, fs, band)) ** 2
         freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
                                            threshold_db=opt.detection_threshold_db), band))
     decision, band = max(decisions, key=lambda d: max(s.score_db for s in d[0].scores.values()))
+    result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
+                       'exit_times_s': None}
     result.detection_confidence = decision.confidence
     result.fault_type = decision.fault_type
     result.extra = {'ar_order': ar.order, 'kurtogram_band_hz': list(kurt.band_hz),
                     'kurtosis': kurt.best_kurtosis,
                     'family_scores_db': {k: v.score_db for k, v in decision.scores.items()},
-                    'load_n': None, 'defect_size_mm_corrected_short': None}
+                    'load_n': None, 'defect_size_mm_corrected_short': None,
+                    'spectrum_band_hz': None if band is None else list(band)}
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -229,13 +239,6 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if not opt.size_events:
         result.message = '; '.join(notes)
         return result
-    try:
-        events = ev.detect_events(x, fs, 1.0 / bpfo, ev.EventOptions(min_passes=opt.min_passes),
-                                  whitened=whitened)
-    except SignalError as error:
-        notes.append(f'size not estimated: {error}')
-        result.message = '; '.join(notes)
-        return result
     if load_n is None:
         load_n = recording.load_n
     if load_n is None:
@@ -245,10 +248,26 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     result.extra['load_n'] = load_n
     defl = sizing.operating_deflections(bearing, load_n,
                                         math.radians(opt.defect_angle_from_load_deg))
+    # Expected de-stress pivot time x_d / v (physics.md A3): sets the event bands.
+    pivot_s = (sizing.corner_angle_rad(bearing, defl.approach_m)
+               / cage_speed_rad_s(bearing, shaft_eff))
+    try:
+        events = ev.detect_events(x, fs, 1.0 / bpfo,
+                                  ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s),
+                                  whitened=whitened, impact_band_hz=kurt.band_hz,
+                                  spectrum=spectrum)
+    except SignalError as error:
+        notes.append(f'size not estimated: {error}')
+        result.message = '; '.join(notes)
+        return result
+    t0 = float(recording.start_time_s or 0.0)
+    result.evidence.update({'entry_times_s': events.entry_times_s + t0,
+                            'exit_times_s': events.exit_times_s + t0,
+                            'impact_band_hz': list(events.impact_band_hz)})
     depth = None if opt.depth_mm is None else opt.depth_mm * 1e-3
-    features = sizing.aliasing_features(events, bearing, shaft_eff) if hasattr(
-        sizing, 'aliasing_features') else {}
-    aliasing = sizing.aliasing_decision(features)
+    aliasing, alias_note = _aliasing(x, fs, bearing, shaft_eff, load_n, events)
+    if alias_note:
+        notes.append(alias_note)
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
                                 events.passes_used, opt.entry_marker, depth,
                                 math.radians(opt.defect_angle_from_load_deg), aliasing,
@@ -286,3 +305,28 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                  f'{events.passes_used} passes')
     result.message = '; '.join(notes)
     return result
+
+
+def _aliasing(x, fs, bearing, shaft_hz, load_n, events):
+    """
+    Return ``((beyond_one_spacing, score), note)`` from the one-spacing decision (physics.md D5).
+
+    Uses :func:`bearing_health.aliasing.decide_aliasing` when that module is available; without
+    it the defect is taken as within one spacing (timing alone cannot tell, D5) and said so.
+    """
+    try:
+        from bearing_health import aliasing as alias_mod
+        decide = alias_mod.decide_aliasing
+    except (ImportError, AttributeError):
+        return (False, float('nan')), 'one-spacing decision unavailable: within one spacing assumed'
+    gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
+    try:
+        decision = decide(x, fs, bearing, shaft_hz, load_n, gap_angle,
+                          exit_times_s=events.exit_times_s, entry_times_s=events.entry_times_s)
+    except BearingHealthError as error:
+        return (False, float('nan')), f'one-spacing decision failed ({error}): within assumed'
+    beyond = decision.beyond_one_spacing
+    if beyond is None:
+        return (False, float(decision.confidence)), ('one-spacing decision undecided: within '
+                                                     'one spacing assumed')
+    return (bool(beyond), float(decision.confidence)), ''

@@ -1,13 +1,22 @@
 """
 Per-pass entry (de-stress) and exit (impact) events of rolling elements over an outer-race spall.
 
-Physics.md B and C1: after AR pre-whitening both the step-like, low-frequency entry response and
-the impulsive exit response show as pulses (AR-inverse-filtration paper; Sawalhi & Randall
-2011). The exit impact dominates the impact band chosen by spectral kurtosis, so each pass is
-located on it; the passes are then aligned on their own exit (which removes slip, physics.md
-A4) and the entry is found as the dominant pulse of the pass-wise median of the low-band
-squared envelope before the exit, then refined pass by pass. Median and MAD aggregation keeps
-missing passes and outliers from moving the answer.
+Physics.md B, C1: the exit re-stress is an impulse that excites the high-frequency resonance
+(the band chosen by spectral kurtosis); the entry de-stress is a smooth, step-like load drop
+whose response lives in a lower band. After AR pre-whitening (AR-inverse-filtration paper;
+Sawalhi & Randall 2011) both show as transients.
+
+Method: (1) one main impact per pass is located on the impact-band squared envelope; the
+passes are aligned on their own impact, which removes slip (physics.md A4). (2) The
+exit-aligned ensemble average of the impact-band envelope (the bearing signal synchronous
+average, sqrt(N) noise gain) gives the exit marker as the ONSET of the re-stress burst: the
+first corner contact, bridging the quiet gaps of the multi-contact burst (Singh et al. 2014:
+the re-stress gives a burst of several short impulses). (3) The entry is searched in the
+window before the exit (less than one pass period) in the complex ensemble average of the
+low band, as the onset of the strongest low-frequency de-stress transient: the marker is the
+de-stress ONSET (the element centre crossing the entry edge; checked against the simulator's
+truth). (4) Per pass, both events are refined by cross-correlation with the ensemble
+templates; the spread of the per-pass gaps (1.4826 MAD) gives the timing uncertainty.
 """
 
 from dataclasses import dataclass, field
@@ -26,20 +35,32 @@ class EventOptions:
     """
     Tuning of the event detector (dimensionless unless the name has a unit).
 
-    ``min_gap_fraction``: smallest entry-to-exit gap searched, as a fraction of the pass
-    period (the exit pulse's own width is excluded by ``guard_s``). ``max_gap_fraction``: the
-    largest. ``pass_tolerance``: allowed deviation of a pass interval from a multiple of the
-    period (slip). ``refine_window_fraction``: half-width of the per-pass entry search around
-    the ensemble entry, as a fraction of the period.
+    ``max_gap_fraction``: longest entry-to-exit gap searched, as a fraction of the pass period.
+    ``pass_tolerance``: allowed deviation of a pass interval from a multiple of the period
+    (slip). ``pivot_s``: expected duration of the de-stress pivot over the entry corner
+    (x_d / v, physics.md A3); it sets the low band (about 2 / pivot_s) and the longest quiet
+    gap bridged inside the exit burst (1.5 pivot_s); None: 0.3 ms. ``exit_threshold`` and
+    ``entry_threshold``: detection levels in noise powers of the ensemble; ``onset_level``:
+    the level (noise powers) where an event's onset is read, or ``onset_fraction`` of the
+    entry transient's first peak when higher. ``lead_correction``: share of the entry band's
+    acausal kernel lead (zero-phase band) added back to the entry onset (the de-stress
+    response's own rise takes the rest). ``min_gap_samples``: shortest gap that the sample
+    rate resolves.
     """
 
-    min_gap_fraction: float = 0.0
-    max_gap_fraction: float = 0.92
-    guard_s: float = 6e-5
+    max_gap_fraction: float = 0.9
     pass_tolerance: float = 0.12
-    refine_window_fraction: float = 0.08
     smooth_s: float = 2.5e-5
+    pivot_s: float = None
     low_band_max_hz: float = None
+    exit_threshold: float = 12.0
+    entry_threshold: float = 25.0
+    onset_level: float = 4.0
+    onset_fraction: float = 0.1
+    lead_correction: float = 0.5
+    low_band_cycles: float = 2.0
+    entry_peak_fraction: float = 0.2
+    min_gap_samples: float = 3.0
     min_passes: int = MIN_PASSES
 
 
@@ -51,16 +72,16 @@ class PassEvents:
     Attributes
     ----------
     exit_times_s, entry_times_s : numpy.ndarray
-        Per-pass impact and entry times, seconds from the first sample (entry NaN where a pass
-        gave no usable entry).
+        Per-pass exit-burst onset and de-stress onset times, seconds from the first sample
+        (entry NaN where a pass gave no usable entry).
     gap_s : float
-        Aggregate entry-to-exit time read from the pass-aligned median envelope, seconds.
+        Aggregate entry-to-exit time, seconds (from the exit-aligned ensemble).
     gap_spread_s : float
         Robust spread (1.4826 MAD) of the per-pass gaps, seconds.
     ensemble_gap_s : float
-        The gap read from the pass-aligned median envelope, seconds.
+        The gap read from the ensemble averages, seconds.
     period_s : float
-        Mean pass period, seconds.
+        Median pass period, seconds.
     impact_band_hz, entry_band_hz : tuple
         Bands of the exit and entry envelopes, hertz.
     exit_strength, entry_strength : numpy.ndarray
@@ -121,7 +142,7 @@ def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12):
     and its distance to a neighbour is near a whole number of periods (missing passes allowed).
     """
     distance = max(1, int(0.6 * period_s * fs_hz))
-    peaks, props = sps.find_peaks(envelope, distance=distance)
+    peaks, _ = sps.find_peaks(envelope, distance=distance)
     if peaks.size == 0:
         return np.array([])
     heights = envelope[peaks]
@@ -131,20 +152,67 @@ def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12):
     peaks = peaks[heights > threshold]
     if peaks.size < 2:
         return peaks.astype(float)
-    # Keep peaks whose neighbour lies near a multiple of the period (slip and missing passes).
     period_n = period_s * fs_hz
+    ratio_next = np.diff(peaks) / period_n
+    near = (np.round(ratio_next) >= 1) & (
+        np.abs(ratio_next - np.round(ratio_next)) < tolerance * np.round(ratio_next))
     keep = np.zeros(peaks.size, dtype=bool)
-    for i in range(peaks.size):
-        for j in (i - 1, i + 1):
-            if 0 <= j < peaks.size:
-                ratio = abs(peaks[j] - peaks[i]) / period_n
-                if round(ratio) >= 1 and abs(ratio - round(ratio)) < tolerance * round(ratio):
-                    keep[i] = True
+    keep[:-1] |= near
+    keep[1:] |= near
     peaks = peaks[keep]
     return np.array([_parabolic(envelope, int(p)) for p in peaks])
 
 
-def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_band_hz=None):
+def _crossing(y, i, level):
+    """Fractional index between i - 1 and i where ``y`` rises through ``level``."""
+    if i <= 0 or y[i] == y[i - 1]:
+        return float(i)
+    return float(i - 1) + float(np.clip((level - y[i - 1]) / (y[i] - y[i - 1]), 0.0, 1.0))
+
+
+def _burst_onset(energy, start, stop, level, max_quiet_n):
+    """
+    Walk back from ``stop`` to the earliest sample above ``level``, bridging quiet runs.
+
+    Quiet runs up to ``max_quiet_n`` samples are bridged; the walk stops at ``start``. Returns
+    the fractional onset index.
+    """
+    first = stop
+    quiet = 0
+    i = stop
+    while i > start:
+        i -= 1
+        if energy[i] > level:
+            first = i
+            quiet = 0
+        else:
+            quiet += 1
+            if quiet > max_quiet_n:
+                break
+    return _crossing(energy, first, level)
+
+
+def _kernel_lead_n(n, fs_hz, band_hz, fraction):
+    """Samples from where the band kernel's squared envelope reaches ``fraction`` to its peak."""
+    size = min(n, 1 << 14)
+    kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
+                                           0.25)) ** 2
+    kernel = np.roll(kernel, size // 2)
+    peak = size // 2
+    level = float(np.clip(fraction, 1e-6, 1.0)) * kernel[peak]
+    i = peak
+    while i > 0 and kernel[i - 1] >= level:
+        i -= 1
+    return float(peak - _crossing(kernel, i, level)) if i > 0 else 0.0
+
+
+def _noise_power(values):
+    """Robust mean noise power of a squared-magnitude sequence (median / ln 2, exponential)."""
+    return float(np.median(values)) / math.log(2.0) + 1e-300
+
+
+def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_band_hz=None,
+                  spectrum=None):
     """
     Detect per-pass entry and exit events of an outer-race spall.
 
@@ -162,18 +230,21 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         A pre-whitened version of ``samples`` (AR residual), to avoid recomputing it.
     impact_band_hz : tuple, optional
         The band of the impact envelope; chosen by the kurtogram when omitted.
+    spectrum : numpy.ndarray, optional
+        ``numpy.fft.rfft`` of ``whitened`` (reuse).
 
     Returns
     -------
     PassEvents
-        Raises :class:`SignalError` when fewer than ``options.min_passes`` passes are found.
+        Raises :class:`SignalError` when fewer than ``options.min_passes`` passes are found,
+        when no entry event stands out, or when the gap is not resolvable at ``fs_hz``.
 
     """
     opt = options or EventOptions()
     x = np.asarray(samples, dtype=np.float64)
     if whitened is None:
         whitened, _ = sig.whiten(x)
-    w = whitened
+    w = np.asarray(whitened, dtype=np.float64)
     n = w.size
     period_n = period_s * fs_hz
     expected = int(n // period_n)
@@ -183,13 +254,29 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if impact_band_hz is None:
         kurt = sig.fast_kurtogram(w, fs_hz, max_level=5, min_hz=0.1 * fs_hz)
         impact_band_hz = kurt.band_hz
-    spectrum = np.fft.fft(w)
+    if spectrum is None:
+        spectrum = np.fft.rfft(w)
+    pivot_s = opt.pivot_s if opt.pivot_s else 3e-4
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
-    e_hi = _smooth(np.abs(sig.analytic_band(w, fs_hz, impact_band_hz, spectrum)) ** 2,
-                   smooth_n)
-    low_top = opt.low_band_max_hz or 0.5 * fs_hz
-    entry_band = (0.0, low_top)
-    e_lo = _smooth(np.abs(sig.analytic_band(w, fs_hz, entry_band, spectrum)) ** 2, smooth_n)
+    e_hi = _smooth(np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, impact_band_hz,
+                                                  0.25)) ** 2, smooth_n)
+    # The de-stress lasts about pivot_s: its response lies below ~2 / pivot_s, and below the
+    # impact band (physics.md B: step-like, low frequency).
+    low_top = opt.low_band_max_hz or min(opt.low_band_cycles / pivot_s, 0.45 * fs_hz)
+    low_top = min(low_top, max(impact_band_hz[0], 0.1 * fs_hz))
+    entry_band = (max(4.0 / period_s, 0.05 * low_top), low_top)
+    lo_c = sig.analytic_band_rfft(spectrum, n, fs_hz, entry_band, 0.25)
+    # Timing of the exit onset needs a resolution finer than the pivot: the impact band,
+    # widened to at least 4 / pivot_s about its centre (above the entry band).
+    # (The impact band lies above the de-stress band, physics.md B, F8: when spectral kurtosis
+    # picked a lower band, the whole band above the entry band is used.)
+    centre = 0.5 * (impact_band_hz[0] + impact_band_hz[1])
+    width = max(impact_band_hz[1] - impact_band_hz[0], 4.0 / pivot_s)
+    timing_band = (max(low_top, centre - 0.5 * width), min(0.5 * fs_hz, centre + 0.5 * width))
+    if timing_band[1] - timing_band[0] < 0.5 * width:
+        timing_band = (low_top, 0.5 * fs_hz)
+    e_t = _smooth(np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, timing_band,
+                                                0.25)) ** 2, smooth_n)
     impacts = locate_impacts(e_hi, fs_hz, period_s, opt.pass_tolerance)
     if impacts.size < opt.min_passes:
         raise SignalError(f'found {impacts.size} impacts (expected about {expected}): '
@@ -203,113 +290,143 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if periodic.mean() < 0.6 or contrast < 2.5 * math.log(period_n):
         raise SignalError(f'no clear impact train at the pass period ({100 * periodic.mean():.0f}'
                           f' % periodic intervals, impact contrast {contrast:.1f})')
-    # Exit time = peak of the zero-phase impact envelope (symmetric about the impulse).
-    exit_times = impacts / fs_hz
-    # Ensemble of the low-band envelope aligned on each exit, normalised per pass.
-    guard_n = max(2, int(round(opt.guard_s * fs_hz)))
-    lo_n = max(guard_n + 1, int(opt.min_gap_fraction * period_n))
-    hi_n = int(opt.max_gap_fraction * period_n)
-    offsets = np.arange(-hi_n, guard_n + 1)
-    rows, ok_idx = [], []
-    for k, p in enumerate(impacts):
-        idx = np.rint(p).astype(int) + offsets
-        if idx[0] < 0 or idx[-1] >= n:
-            continue
-        seg = e_lo[idx]
-        scale = np.median(seg) + 1e-300
-        rows.append(seg / scale)
-        ok_idx.append(k)
-    if len(rows) < opt.min_passes:
-        raise SignalError(f'only {len(rows)} complete passes in the recording: need at least '
-                          f'{opt.min_passes}')
-    rows = np.array(rows)
-    ensemble = np.median(rows, axis=0)
-    # The exit pulse's own leading skirt: walk back from the exit while the ensemble falls.
-    i0 = int(np.searchsorted(offsets, 0))
-    tidy = _smooth(ensemble, 3)
-    i0 = max(0, i0 - guard_n) + int(np.argmax(tidy[max(0, i0 - guard_n):i0 + guard_n + 1]))
-    foot = i0
-    while foot > 0 and tidy[foot - 1] < tidy[foot]:
-        foot -= 1
-    # Exit marker: leading-edge half height of the exit pulse (the impact onset; the decay of
-    # the excited resonance only follows it).
-    half_level = 0.5 * (ensemble[i0] + ensemble[foot])
-    edge = i0
-    while edge > foot and ensemble[edge - 1] > half_level:
-        edge -= 1
-    if edge > 0 and ensemble[edge] != ensemble[edge - 1]:
-        exit_shift_n = offsets[edge] - (ensemble[edge] - half_level) / (
-            ensemble[edge] - ensemble[edge - 1])
-    else:
-        exit_shift_n = float(offsets[edge])
-    lo_n = max(lo_n, -int(offsets[foot]) + 1)
-    # ... and the decaying tail of the previous pass's exit at the start of the window.
-    start = 0
-    while start < foot and tidy[start + 1] < tidy[start]:
-        start += 1
-    hi_n = min(hi_n, -int(offsets[start]) - 1)
-    # The previous pass's exit sits one interval back, spread by slip: keep clear of it.
+    # Window before each impact: clear of the previous pass's impact (slip included).
     intervals_n = np.diff(impacts)
     single = intervals_n[intervals_n < 1.5 * period_n]
     if single.size >= 4:
         slip_n = 1.4826 * float(np.median(np.abs(single - np.median(single))))
-        hi_n = min(hi_n, int(np.median(single) - 3.0 * slip_n - 2 * (i0 - foot) - guard_n))
-    search = (offsets <= -lo_n) & (offsets >= -hi_n)
-    if np.count_nonzero(search) < 3:
+        interval_n = float(np.median(single))
+    else:
+        slip_n, interval_n = 0.0, period_n
+    pre_n = int(min(opt.max_gap_fraction * interval_n, interval_n - 3.0 * slip_n))
+    post_n = max(4, int(round(2.0 * pivot_s * fs_hz)))
+    offsets = np.arange(-pre_n, post_n + 1)
+    idx0 = np.rint(impacts).astype(int)
+    ok = (idx0 - pre_n >= 0) & (idx0 + post_n < n)
+    idx0 = idx0[ok]
+    if idx0.size < opt.min_passes:
+        raise SignalError(f'only {idx0.size} complete passes in the recording: need at least '
+                          f'{opt.min_passes}')
+    grid = idx0[:, None] + offsets[None, :]
+    rows_hi = e_t[grid]
+    ens_hi = rows_hi.mean(axis=0)
+    i_peak = int(np.searchsorted(offsets, 0))
+    # The previous pass's burst tail: the ensemble falls from the window's start.
+    start = 0
+    while start < i_peak - 1 and ens_hi[start + 1] < ens_hi[start]:
+        start += 1
+    quiet_n = max(2, int(round(1.5 * pivot_s * fs_hz)))
+    # Noise of the (averaged) impact envelope before the burst (robust to the entry).
+    pre_hi = ens_hi[start:max(start + 8, i_peak - 2 * quiet_n)]
+    base_hi = float(np.median(pre_hi))
+    sd_hi = 1.4826 * float(np.median(np.abs(pre_hi - base_hi))) + 1e-300
+    level_hi = base_hi + max(opt.exit_threshold * sd_hi, 0.01 * (ens_hi[i_peak] - base_hi))
+    # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
+    exit_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
+    exit_shift_n = float(offsets[0]) + exit_i
+    # Entry: the complex low-band ensemble (coherent average) before the exit onset.
+    rows_lo = lo_c[grid]
+    ens_lo = rows_lo.mean(axis=0)
+    p_lo = np.abs(ens_lo) ** 2
+    guard_n = max(1, int(round(0.5 / entry_band[1] * fs_hz)))
+    stop = int(math.floor(exit_i)) - guard_n
+    if stop - start < 8:
         raise SignalError('entry and exit events overlap: the defect is too short for the '
                           'sample rate to time')
-    background = float(np.median(ensemble[search]))
-    spread = 1.4826 * float(np.median(np.abs(ensemble[search] - background))) + 1e-300
-    i_best = int(np.argmax(np.where(search, ensemble, -np.inf)))
-    # Self-consistency: the entry read from the odd and the even passes separately.
-    halves = []
-    for part in (rows[0::2], rows[1::2]):
-        half_ens = np.median(part, axis=0)
-        halves.append(float(offsets[int(np.argmax(np.where(search, half_ens, -np.inf)))]))
-    half_disagreement_n = abs(halves[0] - halves[1])
-    entry_snr = (ensemble[i_best] - background) / spread
-    ensemble_gap_n = exit_shift_n - (offsets[0] + _parabolic(ensemble, i_best))
-    # Per pass: the entry pulse near the ensemble entry.
-    half = max(2, int(opt.refine_window_fraction * period_n))
-    entries = np.full(impacts.size, np.nan)
-    entry_strength = np.full(impacts.size, np.nan)
-    for row, k in zip(rows, ok_idx):
-        centre = i_best
-        lo = max(0, centre - half)
-        hi = min(int(np.count_nonzero(offsets <= -lo_n)), centre + half + 1)
-        if hi - lo < 3:
-            continue
-        j = lo + int(np.argmax(row[lo:hi]))
-        local_bg = np.median(row[search])
-        if row[j] <= local_bg:
-            continue
-        gap_n = exit_shift_n - (offsets[0] + _parabolic(row, j))
-        entries[k] = (impacts[k] + exit_shift_n - gap_n) / fs_hz
-        entry_strength[k] = row[j]
-    # Exit times move to the impact onset found in the ensemble.
-    exit_times = exit_times + exit_shift_n / fs_hz
-    ok = np.isfinite(entries)
-    gaps = (exit_times - entries)[ok]
+    noise_lo = _noise_power(p_lo[start:stop])
+    region = p_lo[start:stop]
+    strongest = start + int(np.argmax(region))
+    entry_snr = float(p_lo[strongest] / noise_lo)
+    # The entry is the EARLIEST strong low-band transient before the exit (the de-stress
+    # response rings on until the exit): the first local maximum that is significant and of
+    # the order of the strongest.
+    floor = max(opt.entry_threshold * noise_lo, opt.entry_peak_fraction * p_lo[strongest])
+    # Only the low-band activity connected to the exit counts (the de-stress response rings
+    # on until the exit; gaps shorter than the pivot are bridged).
+    connected = int(_burst_onset(p_lo, start, stop, opt.onset_level * noise_lo,
+                                 max(2, int(round(pivot_s * fs_hz)))))
+    peaks, _ = sps.find_peaks(region)
+    peaks = peaks[(region[peaks] >= floor) & (peaks >= connected - start - 1)]
+    if peaks.size:
+        strongest = start + int(peaks[0])
+    if entry_snr < opt.entry_threshold:
+        raise SignalError(f'no entry (de-stress) event stands out before the exit impacts '
+                          f'(strongest {10 * math.log10(entry_snr):.1f} dB above the noise)')
+    # Onset of the de-stress transient: walk back from its strongest point (bridging dips
+    # shorter than the pivot) to where it leaves the noise.
+    entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])
+    entry_i = _burst_onset(p_lo, start, strongest + 1, entry_level,
+                           max(1, int(round(0.5 * pivot_s * fs_hz))))
+    # A zero-phase band spreads a transient ahead of its onset by the lead of the band's own
+    # (acausal) kernel at the same relative level: add that lead back.
+    entry_i += opt.lead_correction * _kernel_lead_n(n, fs_hz, entry_band,
+                                                    entry_level / p_lo[strongest])
+    ensemble_gap_n = exit_i - entry_i
+    if ensemble_gap_n < opt.min_gap_samples:
+        raise SignalError(f'entry-to-exit gap is {ensemble_gap_n:.1f} samples: not resolvable '
+                          f'at {fs_hz:g} Hz')
+    # Per pass: refine both events by cross-correlating with the ensemble templates.
+    half_n = max(2, int(round(0.5 * pivot_s * fs_hz)))
+    e0 = int(round(entry_i))
+    seg = slice(max(0, e0 - half_n), min(stop + guard_n, e0 + 4 * half_n))
+    template = ens_lo[seg]
+    x0 = int(round(exit_i))
+    seg_hi = slice(max(0, x0 - half_n), min(offsets.size, i_peak + half_n))
+    template_hi = ens_hi[seg_hi] - base_hi
+    lags = np.arange(-half_n, half_n + 1)
+    entry_lag = np.zeros(idx0.size)
+    exit_lag = np.zeros(idx0.size)
+    good = np.ones(idx0.size, dtype=bool)
+    for k, i in enumerate(idx0):
+        best_e, best_x = -np.inf, -np.inf
+        for lag in lags:
+            a = seg.start + lag
+            b = seg.stop + lag
+            if a < 0 or b > offsets.size:
+                continue
+            c = float(np.real(np.vdot(template, rows_lo[k, a:b])))
+            if c > best_e:
+                best_e, entry_lag[k] = c, lag
+            a = seg_hi.start + lag
+            b = seg_hi.stop + lag
+            if a < 0 or b > offsets.size:
+                continue
+            c = float(np.dot(template_hi, rows_hi[k, a:b] - base_hi))
+            if c > best_x:
+                best_x, exit_lag[k] = c, lag
+        good[k] = best_e > 0.0
+    exits = (idx0 + exit_shift_n + exit_lag) / fs_hz
+    entries = np.where(good, (idx0 + offsets[0] + entry_i + entry_lag) / fs_hz, np.nan)
+    gaps = (exits - entries)[good]
     if gaps.size < opt.min_passes:
         raise SignalError(f'only {gaps.size} passes with a usable entry event: need at least '
                           f'{opt.min_passes}')
-    # The pass-aligned median is the estimate (robust at low SNR); the per-pass gaps give the
-    # spread.
-    median_gap = float(ensemble_gap_n / fs_hz)
     mad = 1.4826 * float(np.median(np.abs(gaps - np.median(gaps))))
-    strengths = np.array([e_hi[int(round(p))] for p in impacts])
+    # Consistency: the ensemble gap from the odd and from the even passes.
+    halves = []
+    for part in (slice(0, None, 2), slice(1, None, 2)):
+        p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
+        h_noise = _noise_power(p_half[start:stop])
+        h_strong = start + int(np.argmax(p_half[start:stop]))
+        halves.append(_burst_onset(p_half, start, h_strong + 1, opt.onset_level * h_noise,
+                                   max(1, int(round(0.5 * pivot_s * fs_hz)))))
+    half_disagreement_n = abs(halves[0] - halves[1])
+    strengths = e_hi[np.rint(impacts[ok]).astype(int)]
+    entry_strength = np.abs(rows_lo[:, min(offsets.size - 1, max(0, int(round(entry_i))))]) ** 2
     intervals = np.diff(impacts) / fs_hz
     return PassEvents(
-        exit_times_s=exit_times, entry_times_s=entries, gap_s=median_gap, gap_spread_s=mad,
-        ensemble_gap_s=float(ensemble_gap_n / fs_hz),
+        exit_times_s=exits, entry_times_s=entries, gap_s=float(ensemble_gap_n / fs_hz),
+        gap_spread_s=mad, ensemble_gap_s=float(ensemble_gap_n / fs_hz),
         period_s=float(np.median(intervals[intervals < 1.5 * period_s]))
         if np.any(intervals < 1.5 * period_s) else period_s,
         impact_band_hz=tuple(float(v) for v in impact_band_hz),
         entry_band_hz=tuple(float(v) for v in entry_band),
         exit_strength=strengths, entry_strength=entry_strength, passes_expected=expected,
-        diagnostics={'entry_snr': float(entry_snr), 'ensemble': ensemble,
+        diagnostics={'entry_snr': entry_snr, 'ensemble_low': p_lo, 'ensemble_impact': ens_hi,
                      'half_disagreement_s': half_disagreement_n / fs_hz,
-                     'consistent': bool(half_disagreement_n <= max(3.0, 0.1 * ensemble_gap_n)),
+                     'consistent': bool(half_disagreement_n <= max(3.0,
+                                                                   0.15 * ensemble_gap_n)),
                      'ensemble_offsets_s': offsets / fs_hz,
+                     'exit_offset_s': exit_shift_n / fs_hz,
                      'impact_snr_db': float(10 * math.log10(np.median(strengths)
                                                             / (np.median(e_hi) + 1e-300)))})

@@ -155,18 +155,23 @@ def _band_kurtosis(spectrum, lo_bin, hi_bin):
     return float((p * p).mean() / (m2 * m2) - 2.0)
 
 
-def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None):
+def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None):
     """
     Compute the spectral kurtosis of the complex envelope in a 1/3-binary tree of bands.
 
     Each band's complex envelope is the inverse FFT of its slice of the one-sided spectrum
     (decimated, so the whole tree costs about ``levels`` FFTs of the signal). The kurtosis of a
     complex envelope is E|c|^4 / (E|c|^2)^2 - 2 (0 for Gaussian noise). Bands outside
-    ``[min_hz, max_hz]`` are skipped. Returns a :class:`Kurtogram`.
+    ``[min_hz, max_hz]`` are skipped. ``spectrum``: the rfft of ``x`` (reuse). Returns a
+    :class:`Kurtogram`.
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.size
-    spectrum = np.fft.rfft(x - x.mean())
+    if spectrum is None:
+        spectrum = np.fft.rfft(x - x.mean())
+    else:
+        spectrum = np.asarray(spectrum).copy()
+        spectrum[0] = 0.0
     nyq = 0.5 * fs_hz
     max_hz = nyq if max_hz is None else min(max_hz, nyq)
     hz_per_bin = fs_hz / n
@@ -214,6 +219,32 @@ def analytic_band(x, fs_hz, band_hz=None, spectrum=None):
     mask = (freqs > max(lo, 0.0)) & (freqs <= hi)
     one_sided = np.where(mask, 2.0 * spectrum, 0.0)
     return np.fft.ifft(one_sided)
+
+
+def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
+    """
+    Return the complex analytic signal (length ``n``) of the band ``band_hz`` from an rfft.
+
+    ``spectrum`` is ``numpy.fft.rfft`` of a real signal of ``n`` samples; the analytic band
+    signal is the inverse FFT of twice its positive-frequency bins inside the band (Randall,
+    "Modern envelope analysis"), so one forward FFT serves every band. ``taper`` (0..0.5) is
+    the fraction of the band given to raised-cosine edges on each side: a smooth band edge
+    keeps the time-domain sidelobes of a brick-wall band (sinc, -13 dB) off event onsets.
+    """
+    spectrum = np.asarray(spectrum)
+    freqs = np.arange(spectrum.size) * (fs_hz / n)
+    lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
+    lo_bin = int(np.searchsorted(freqs, max(lo, 0.0), side='right'))
+    hi_bin = int(np.searchsorted(freqs, hi, side='right'))
+    full = np.zeros(n, dtype=np.complex128)
+    gain = np.full(max(hi_bin - lo_bin, 0), 2.0)
+    edge = int(taper * gain.size)
+    if edge >= 1:
+        ramp = 1.0 - np.cos(0.5 * math.pi * (np.arange(edge) + 0.5) / edge) ** 2
+        gain[:edge] *= ramp
+        gain[gain.size - edge:] *= ramp[::-1]
+    full[lo_bin:hi_bin] = gain * spectrum[lo_bin:hi_bin]
+    return np.fft.ifft(full)
 
 
 def squared_envelope(x, fs_hz, band_hz=None):

@@ -92,6 +92,16 @@ def corner_angle_rad(bearing, h_m):
     return math.sqrt(max(2.0 * r * h - h * h, 0.0) / (rho * bearing.outer_race_radius_m))
 
 
+def corner_offset_m(bearing, angle_rad):
+    """Inverse of :func:`corner_angle_rad`: the radial offset h (m) with Delta(h) = angle."""
+    r = bearing.element_radius_m
+    rho = 0.5 * bearing.pitch_diameter_m
+    q = angle_rad * angle_rad * rho * bearing.outer_race_radius_m
+    if q >= r * r:
+        return r
+    return r - math.sqrt(r * r - q)
+
+
 @dataclass(frozen=True)
 class PathCorrection:
     """The pieces of the corrected size (radians and metres)."""
@@ -147,9 +157,14 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
             h_ring = h_en + y_sep + v_sep * tau + 0.5 * accel * tau * tau
     else:
         h_ring = h_en + max(drop, 0.0)
-    tau = t_strike - t_pivot
+    tau = max(t_strike - t_pivot, 0.0)
     h_free = h_en + 0.5 * accel * tau * tau
     h = max(h_free, h_ring)
+    # While the element is still within the pivot it rests on the entry corner, so its centre
+    # cannot sit deeper than the corner allows at the angle it has run since the de-stress
+    # onset: Delta(h) <= phi, i.e. h <= Delta^-1(phi) (A3). A short spall is struck before
+    # the de-stress completes, symmetrically: theta_d = 2 phi.
+    h = min(h, corner_offset_m(bearing, omega_c * t_strike))
     if depth_m is not None:
         h = min(h, depth_m)
     return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h)
