@@ -1,0 +1,519 @@
+"""
+One-spacing aliasing decision: is an outer-race spall shorter or longer than 2 pi / Z?
+
+When the spall is longer than one element spacing phi, element k+1 enters before element k
+leaves, so the entry -> exit timing reads theta_d mod phi (physics.md D5, F12): timing alone
+cannot tell a 10 deg from a 50 deg spall on the 6205. This module decides from one vibration
+channel with two features that timing cannot give, both ratios measured within the signal
+itself so that the unknown sensor / housing transfer function cancels to first order:
+
+1. **Stiffness-state frequency ratio** (physics.md D5 (i)/(ii)). Each pass alternates between
+   two stiffness states: between the detected entry and the next exit (the "gap") and between
+   that exit and the next entry (the "rest"). Short spall: gap = one element unloaded, rest =
+   intact; long spall: gap = two elements unloaded, rest = one. The shaft-on-bearing mode
+   rings freely in each state, so the ratio of its frequencies, sqrt(k_gap / k_rest), is
+   measured by a joint linear-prediction (Prony, covariance method) fit over all gap segments
+   and over all rest segments of the low band, and compared with the ratio the quasi-static
+   solver predicts for both hypotheses at the operating load (6205, 1 kN: about 0.80 short
+   vs 0.69 long). Only the ratio is used, never the absolute frequency (which needs the
+   unknown shaft mass and housing).
+2. **An event while nothing should be in the spall** (physics.md D5, floor contact). In the
+   rest window of a short spall no element is over it, so the impact-band envelope, averaged
+   synchronously on the exits, must be flat there; in a long spall the element that entered
+   in the gap is still inside it and may land on the floor or strike roughness, which shows
+   as a synchronous burst in the rest window. The feature is the peak-to-floor ratio of that
+   average in the rest window (a ratio within one band: transfer-function free). It is
+   one-sided: its presence says "beyond", its absence says nothing.
+
+The decision is ``None`` (undetermined) with a reason whenever the evidence is weak: too few
+passes, windows shorter than about one period of the mode, no stiffness modulation seen, or a
+measured ratio between the two predictions.
+"""
+
+from dataclasses import dataclass, replace
+import math
+
+from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
+from bearing_health.contact import contact_stiffness
+from bearing_health.defect import OuterRaceDefect
+from bearing_health.errors import ParameterError, require_range, SignalError
+from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
+from bearing_health.signal import check_signal, squared_envelope
+import numpy as np
+from scipy import signal as sps
+
+LOW_BAND_EDGE_HZ = 60.0
+
+
+@dataclass(frozen=True)
+class AliasingOptions:
+    """
+    Tuning of :func:`decide_aliasing` (frozen; validated at construction).
+
+    Attributes
+    ----------
+    mode_band_hz : (float, float)
+        Band searched for the shaft-on-bearing mode, hertz (the low band; its top also sets the
+        decimated rate, 2.5 x the top).
+    ar_orders : tuple of int
+        Linear-prediction orders of the joint segment fits (the median over them is used).
+    min_cycles : float
+        Shortest gap / rest window, in periods of the mode, for the frequency ratio.
+    min_passes : int
+        Fewest usable passes.
+    defect_angle_rad : float or None
+        The (corrected, aliased) spall angle for the short hypothesis; None: the gap angle
+        plus the two contact half-widths.
+    defect_centre_angle_rad : float
+        Spall centre from the load-zone centre, radians (as ``OuterRaceDefect``).
+    defect_depth_m : float
+        Spall depth used in the quasi-static predictions, metres (deep: unloaded elements).
+    model_spread : float
+        Model uncertainty of the predicted log frequency ratio, as a fraction of the gap
+        between the two hypotheses' predictions (transfer-function effects on the mode).
+    impact_band_hz : (float, float) or None
+        Band of the impact envelope; None: the upper part of the spectrum (fs/8 .. 0.45 fs).
+    burst_threshold : float
+        Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window above
+        which a burst counts as an event with no element in a short spall.
+    min_confidence : float
+        Below this the decision is ``None``.
+
+    """
+
+    mode_band_hz: tuple = (150.0, 5000.0)
+    ar_orders: tuple = (4, 6, 8)
+    min_cycles: float = 1.2
+    min_passes: int = 8
+    defect_angle_rad: float = None
+    defect_centre_angle_rad: float = 0.0
+    defect_depth_m: float = 1e-3
+    model_spread: float = 0.25
+    impact_band_hz: tuple = None
+    burst_threshold: float = 4.0
+    min_confidence: float = 0.7
+
+    def __post_init__(self):
+        lo, hi = (float(v) for v in self.mode_band_hz)
+        require_range('mode_band_hz[0]', lo, LOW_BAND_EDGE_HZ, 1e6)
+        require_range('mode_band_hz[1]', hi, lo, 1e6, low_inclusive=False)
+        if not self.ar_orders or any(int(p) != p or not 2 <= p <= 40 for p in self.ar_orders):
+            raise ParameterError('ar_orders', self.ar_orders, 'must be whole numbers in 2..40')
+        require_range('min_cycles', self.min_cycles, 0.2, 20.0)
+        require_range('min_passes', self.min_passes, 3, 10000)
+        if self.defect_angle_rad is not None:
+            require_range('defect_angle_rad', self.defect_angle_rad, 0.0, math.pi,
+                          low_inclusive=False)
+        require_range('defect_centre_angle_rad', self.defect_centre_angle_rad, -math.pi, math.pi)
+        require_range('defect_depth_m', self.defect_depth_m, 0.0, 0.05, low_inclusive=False)
+        require_range('model_spread', self.model_spread, 0.0, 2.0)
+        if self.impact_band_hz is not None:
+            require_range('impact_band_hz[0]', self.impact_band_hz[0], 0.0, 1e7)
+            require_range('impact_band_hz[1]', self.impact_band_hz[1], self.impact_band_hz[0],
+                          1e7, low_inclusive=False)
+        require_range('burst_threshold', self.burst_threshold, 1.0, 1e6)
+        require_range('min_confidence', self.min_confidence, 0.5, 1.0)
+
+
+@dataclass(frozen=True)
+class AliasingDecision:
+    """
+    Result of :func:`decide_aliasing`.
+
+    Attributes
+    ----------
+    beyond_one_spacing : bool or None
+        True: the spall is longer than one element spacing (add one spacing to the timing
+        size); False: shorter; None: undetermined (see ``reason``).
+    confidence : float
+        Probability-like confidence in the decision, 0..1 (0.5 or less when undetermined).
+    evidence : dict
+        Plain floats / strings: measured features and the values predicted for each hypothesis
+        (``freq_ratio_measured``, ``freq_ratio_short``, ``freq_ratio_long``, ...).
+    reason : str
+        One-line explanation.
+
+    """
+
+    beyond_one_spacing: object
+    confidence: float
+    evidence: dict
+    reason: str
+
+    def to_dict(self):
+        """Plain JSON-ready dict."""
+        return {'beyond_one_spacing': self.beyond_one_spacing,
+                'confidence': float(self.confidence), 'evidence': dict(self.evidence),
+                'reason': self.reason}
+
+
+# --- predictions (quasi-static, physics.md D1-D5) ---------------------------------------------
+
+def contact_half_width_rad(bearing, load_n):
+    """
+    Angular contact half-width x_d / R_o of the most loaded element, radians (physics.md A3).
+
+    x_d = sqrt(2 r_eff delta) with r_eff = r R_o / (R_o - r), delta the outer Hertz approach.
+    """
+    eq = solve_equilibrium(bearing, load_n)
+    delta = max(float(np.max(eq.element_outer_approach_m)), 0.0)
+    r = bearing.element_radius_m
+    radius_o = bearing.outer_race_radius_m
+    r_eff = r * radius_o / (radius_o - r)
+    return math.sqrt(2.0 * r_eff * delta) / radius_o
+
+
+def _state_stiffness(bearing, load_n, defect_angle_rad, centre_rad, depth_m, steps):
+    """Mean k_yy (N/m) by number of unloaded elements over the spall, over one spacing."""
+    defect = OuterRaceDefect(length_m=defect_angle_rad * bearing.outer_race_radius_m,
+                             depth_m=depth_m, centre_angle_rad=centre_rad)
+    sweep = stiffness_sweep(bearing, load_n, defect, cage_steps=steps,
+                            span_rad=bearing.element_spacing_rad)
+    z = bearing.n_elements
+    angles = (sweep.cage_angles_rad[:, None] + bearing.element_spacing_rad * np.arange(z)
+              - centre_rad)
+    rel = (angles + math.pi) % (2.0 * math.pi) - math.pi
+    inside = np.abs(rel) < 0.5 * defect_angle_rad
+    loads = sweep.element_loads_n
+    unloaded = inside & (loads < 0.02 * loads.max(axis=1, keepdims=True))
+    count = unloaded.sum(axis=1)
+    k = sweep.k_yy_n_per_m
+    return {int(c): float(k[count == c].mean()) for c in np.unique(count)}
+
+
+def predicted_frequency_ratios(bearing, load_n, defect_angle_rad, centre_rad=0.0,
+                               depth_m=1e-3, steps=120):
+    """
+    Predict f_gap / f_rest of the shaft-on-bearing mode for the short and long hypotheses.
+
+    Short: spall ``defect_angle_rad`` (gap: one unloaded element, rest: none); long: the same
+    plus one spacing (gap: two, rest: one). f ~ sqrt(k_yy) in each state (physics.md D4/D5).
+    Returns ``(ratio_short, ratio_long, stiffness_dict)`` with the state stiffnesses in N/m.
+    """
+    phi = bearing.element_spacing_rad
+    out = {}
+    ratios = []
+    for m, angle in ((0, defect_angle_rad), (1, defect_angle_rad + phi)):
+        states = _state_stiffness(bearing, load_n, angle, centre_rad, depth_m, steps)
+        if m not in states or m + 1 not in states:
+            raise ParameterError('defect_angle_rad', defect_angle_rad,
+                                 'too short for an unloaded element in the quasi-static model')
+        out[f'k_rest_{"long" if m else "short"}_n_per_m'] = states[m]
+        out[f'k_gap_{"long" if m else "short"}_n_per_m'] = states[m + 1]
+        ratios.append(math.sqrt(states[m + 1] / states[m]))
+    return ratios[0], ratios[1], out
+
+
+# --- event synchronisation ----------------------------------------------------------------
+
+def _impact_band(fs_hz, options):
+    if options.impact_band_hz is not None:
+        lo, hi = options.impact_band_hz
+        return (lo, min(hi, 0.49 * fs_hz))
+    return (fs_hz / 8.0, 0.45 * fs_hz)
+
+
+def _find_exits(x, fs_hz, period_s, band_hz):
+    """Impact (exit) times, seconds: one envelope peak per pass period."""
+    env = squared_envelope(x, fs_hz, band_hz)
+    smooth = max(1, int(2e-4 * fs_hz))
+    env = np.convolve(env, np.ones(smooth) / smooth, mode='same')
+    peaks, _ = sps.find_peaks(env, distance=max(1, int(0.7 * period_s * fs_hz)))
+    if peaks.size == 0:
+        return np.array([])
+    heights = env[peaks]
+    keep = heights > max(4.0 * np.median(env), 0.2 * np.median(heights))
+    return peaks[keep] / fs_hz
+
+
+def _pair_events(exits, entries, gap_s, period_s):
+    """Return (entry, exit, next_entry) rows, seconds, one per usable pass."""
+    exits = np.sort(np.asarray(exits, dtype=np.float64))
+    if entries is None:
+        starts = exits - gap_s
+    else:
+        entries = np.sort(np.asarray(entries, dtype=np.float64))
+        starts = np.full(exits.size, np.nan)
+        for i, t in enumerate(exits):
+            j = np.searchsorted(entries, t) - 1
+            if j >= 0 and 0.0 < t - entries[j] < min(1.5 * gap_s + 0.1 * period_s, period_s):
+                starts[i] = entries[j]
+        starts = np.where(np.isnan(starts), exits - gap_s, starts)
+    rows = []
+    for i in range(exits.size - 1):
+        nxt = starts[i + 1]
+        if starts[i] < exits[i] < nxt and exits[i + 1] - exits[i] < 1.5 * period_s:
+            rows.append((starts[i], exits[i], nxt))
+    return np.array(rows).reshape(-1, 3)
+
+
+# --- feature 1: frequency ratio of the mode in the two stiffness states -------------------
+
+def _low_band(x, fs_hz, band_hz):
+    top = min(band_hz[1], 0.4 * fs_hz)
+    q = max(1, int(fs_hz // (2.5 * top)))
+    sos = sps.butter(6, [LOW_BAND_EDGE_HZ, top], btype='band', fs=fs_hz, output='sos')
+    y = sps.sosfiltfilt(sos, x)
+    return y[::q], fs_hz / q
+
+
+def _segments(y, fs_hz, windows, order):
+    out = []
+    for a, b in windows:
+        i0, i1 = int(math.ceil(a * fs_hz)), int(math.floor(b * fs_hz))
+        if i0 >= 0 and i1 <= y.size and i1 - i0 > order + 2:
+            out.append(y[i0:i1])
+    return out
+
+
+def _segment_modes(segments, fs_hz, order):
+    """
+    Joint linear prediction over free-response segments, then modal energies (Prony).
+
+    Returns a list of (frequency_hz, damping_ratio, energy) for the complex pole pairs.
+    """
+    rows = [np.column_stack([s[order - k - 1:s.size - k - 1] for k in range(order)])
+            for s in segments]
+    rhs = [s[order:] for s in segments]
+    if not rows:
+        return []
+    a, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+    poles = np.roots(np.concatenate(([1.0], -a)))
+    upper = [p for p in poles if p.imag > 1e-9]
+    if not upper:
+        return []
+    allp = np.array(upper + [np.conj(p) for p in upper])
+    energy = np.zeros(len(upper))
+    for s in segments:
+        v = allp[None, :] ** np.arange(s.size)[:, None]
+        c, *_ = np.linalg.lstsq(v, s.astype(complex), rcond=None)
+        for k in range(len(upper)):
+            energy[k] += 2.0 * float(np.sum(np.abs(c[k] * v[:, k]) ** 2))
+    modes = []
+    for k, p in enumerate(upper):
+        log_r, arg = math.log(abs(p)), float(np.angle(p))
+        modes.append((arg * fs_hz / (2.0 * math.pi), -log_r / math.hypot(log_r, arg),
+                      energy[k]))
+    return modes
+
+
+def _dominant(modes, f_lo, f_hi, max_damping=0.4):
+    ok = [m for m in modes if f_lo <= m[0] <= f_hi and -0.02 <= m[1] <= max_damping]
+    return max(ok, key=lambda m: m[2]) if ok else None
+
+
+def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
+    """Return (ratio, f_rest_hz, f_gap_hz, per-estimate ratios) or None."""
+    band_lo = options.mode_band_hz[0]
+    band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
+    ratios, rest_f, gap_f = [], [], []
+    for order in options.ar_orders:
+        rest = _dominant(_segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz,
+                                        order), band_lo, band_hi)
+        if rest is None:
+            continue
+        gap = _dominant(_segment_modes(_segments(y, fs_hz, gap_windows, order), fs_hz, order),
+                        ratio_floor * rest[0], 1.02 * rest[0])
+        if gap is None:
+            continue
+        ratios.append(gap[0] / rest[0])
+        rest_f.append(rest[0])
+        gap_f.append(gap[0])
+    if not ratios:
+        return None
+    return float(np.median(ratios)), float(np.median(rest_f)), float(np.median(gap_f)), ratios
+
+
+# --- feature 2: a burst while no element should be in a short spall ------------------------
+
+def _rest_burst(x, fs_hz, rows, band_hz, guard_s):
+    """Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window."""
+    env = squared_envelope(x, fs_hz, band_hz)
+    rest = rows[:, 2] - rows[:, 1]
+    length = float(np.median(rest))
+    n = int(length * fs_hz)
+    if n < 16:
+        return None
+    idx = np.rint(rows[:, 1] * fs_hz).astype(int)
+    idx = idx[(idx >= 0) & (idx + n < env.size)]
+    if idx.size < 3:
+        return None
+    avg = env[idx[:, None] + np.arange(n)[None, :]].mean(axis=0)
+    smooth = max(1, int(1e-4 * fs_hz))
+    avg = np.convolve(avg, np.ones(smooth) / smooth, mode='same')
+    floor = float(np.median(avg[n // 2:])) + 1e-300
+    # Skip the exit burst (the strike and its rebounds) until the average has decayed to twice
+    # the floor, and keep clear of the next entry (slip of the next element).
+    start = int(np.argmax(avg[:max(2, n // 3)]))
+    while start < n and avg[start] > 2.0 * floor:
+        start += 1
+    start += int(guard_s * fs_hz)
+    stop = n - int(guard_s * fs_hz) - int(0.1 * n)
+    if stop - start < 8:
+        return None
+    window = avg[start:stop]
+    floor = float(np.median(window)) + 1e-300
+    return float(window.max() / floor)
+
+
+# --- the decision ---------------------------------------------------------------------------
+
+def _phi(z):
+    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
+def _options(options):
+    base = options.pop('options', None)
+    if base is not None and not isinstance(base, AliasingOptions):
+        raise ParameterError('options', base, 'must be an AliasingOptions')
+    if base is None:
+        return AliasingOptions(**options)
+    if options:
+        return replace(base, **options)
+    return base
+
+
+def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exit_times_s=None,
+                    entry_times_s=None, **options):
+    """
+    Decide whether an outer-race spall is longer than one element spacing (physics.md D5).
+
+    Parameters
+    ----------
+    signal : array_like
+        One vibration channel (acceleration, any unit), uniformly sampled.
+    fs_hz : float
+        Sample rate, hertz.
+    bearing : BearingGeometry
+        The bearing.
+    shaft_hz : float
+        Shaft speed, hertz.
+    load_n : float
+        Radial load, newtons (> 0).
+    gap_angle_rad : float
+        Measured entry -> exit cage angle, radians (theta_d mod phi; 0 < gap < phi).
+    exit_times_s, entry_times_s : array_like or None
+        Per-pass detected exit (impact) and entry times, seconds from the first sample. Without
+        exits the impacts are located here from the pass period; without entries they are
+        exits minus the gap time.
+    **options
+        Fields of :class:`AliasingOptions` (or ``options=AliasingOptions(...)``).
+
+    Returns
+    -------
+    AliasingDecision
+        ``beyond_one_spacing`` True / False / None, confidence, evidence and reason. Signal
+        problems give ``None`` with the reason (never an exception); bad parameters raise
+        :class:`ParameterError`.
+
+    """
+    opt = _options(dict(options))
+    if not isinstance(bearing, BearingGeometry):
+        raise ParameterError('bearing', bearing, 'must be a BearingGeometry')
+    fs_hz = require_range('fs_hz', fs_hz, 0.0, 1e8, low_inclusive=False)
+    shaft_hz = require_range('shaft_hz', shaft_hz, 0.0, 1e4, low_inclusive=False)
+    load_n = require_range('load_n', load_n, 0.0, 1e8, low_inclusive=False)
+    phi = bearing.element_spacing_rad
+    gap_angle_rad = require_range('gap_angle_rad', gap_angle_rad, 0.0, phi, low_inclusive=False,
+                                  high_inclusive=False)
+    evidence = {'gap_angle_deg': math.degrees(gap_angle_rad),
+                'element_spacing_deg': math.degrees(phi)}
+    try:
+        x = check_signal(signal, fs_hz)
+    except SignalError as exc:
+        return AliasingDecision(None, 0.0, evidence, f'signal rejected: {exc}')
+    x = x - x.mean()
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    period_s = 1.0 / fault_frequencies(bearing, shaft_hz).bpfo_hz
+    gap_s = gap_angle_rad / omega_c
+    band_hz = _impact_band(fs_hz, opt)
+    if exit_times_s is None:
+        exit_times_s = _find_exits(x, fs_hz, period_s, band_hz)
+        evidence['events'] = 'located here'
+    else:
+        evidence['events'] = 'given'
+    rows = _pair_events(exit_times_s, entry_times_s, gap_s, period_s)
+    evidence['passes_used'] = float(rows.shape[0])
+    if rows.shape[0] < opt.min_passes:
+        return AliasingDecision(None, 0.0, evidence,
+                                f'only {rows.shape[0]} usable passes (need {opt.min_passes})')
+
+    # Predictions for both hypotheses at the operating load (quasi-static, physics.md D4).
+    half_width = contact_half_width_rad(bearing, load_n)
+    short_angle = opt.defect_angle_rad or gap_angle_rad + 2.0 * half_width
+    try:
+        r_short, r_long, states = predicted_frequency_ratios(
+            bearing, load_n, short_angle, opt.defect_centre_angle_rad, opt.defect_depth_m)
+    except ParameterError as exc:
+        return AliasingDecision(None, 0.0, evidence, f'no prediction: {exc}')
+    evidence.update(states)
+    evidence['freq_ratio_short'] = r_short
+    evidence['freq_ratio_long'] = r_long
+    evidence['defect_angle_short_deg'] = math.degrees(short_angle)
+    evidence['defect_angle_long_deg'] = math.degrees(short_angle + phi)
+
+    # Feature 2: burst in the rest window (one-sided evidence for "beyond").
+    guard_s = max(2e-4, half_width / omega_c)
+    burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s)
+    evidence['rest_burst_ratio'] = float('nan') if burst is None else burst
+    evidence['rest_burst_threshold'] = opt.burst_threshold
+
+    # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
+    y, fd = _low_band(x, fs_hz, opt.mode_band_hz)
+    entry_guard = max(1.5 / fd, half_width / omega_c)
+    gap_windows = [(a + entry_guard, b) for a, b, _ in rows]
+    rest_windows = [(b + 1.5 / fd, c - 1.5 / fd) for _, b, c in rows]
+    gap_len = float(np.median([b - a for a, b in gap_windows]))
+    rest_len = float(np.median([b - a for a, b in rest_windows]))
+    ratio_floor = max(0.3, 0.6 * r_long)
+    measured = _frequency_ratio(y, fd, gap_windows, rest_windows, opt, ratio_floor)
+    freq_score = None
+    freq_note = ''
+    if measured is None:
+        freq_note = 'no shaft-mode resonance found in the low band'
+    else:
+        ratio, f_rest, f_gap, all_ratios = measured
+        evidence['freq_ratio_measured'] = ratio
+        evidence['mode_rest_hz'] = f_rest
+        evidence['mode_gap_hz'] = f_gap
+        cycles_gap = gap_len * f_gap
+        cycles_rest = rest_len * f_rest
+        evidence['gap_window_cycles'] = cycles_gap
+        evidence['rest_window_cycles'] = cycles_rest
+        # Spread: the orders' scatter (rounded up to 2 % of the ratio) plus the model spread.
+        lr_s, lr_l, lr_m = math.log(r_short), math.log(r_long), math.log(ratio)
+        sep = lr_s - lr_l
+        meas_sd = max(float(np.std(np.log(all_ratios))), 0.02)
+        sd = math.hypot(meas_sd, opt.model_spread * abs(sep))
+        evidence['freq_ratio_log_sd'] = sd
+        if min(cycles_gap, cycles_rest) < opt.min_cycles:
+            freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
+                         f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
+        elif sep < 0.03:
+            freq_note = 'the two hypotheses predict the same frequency ratio'
+        elif lr_m > lr_s + 3.0 * sd + 0.05:
+            freq_note = f'no stiffness modulation seen (ratio {ratio:.3f})'
+        else:
+            freq_score = (lr_m - 0.5 * (lr_s + lr_l)) / sd   # > 0: short, < 0: long
+            evidence['freq_score'] = freq_score
+
+    burst_fires = burst is not None and burst >= opt.burst_threshold
+    if burst_fires:
+        # Strength grows with the ratio above the threshold; agreement of the ratio adds.
+        conf = 1.0 - 0.5 * opt.burst_threshold / burst
+        if freq_score is not None:
+            conf = 1.0 - (1.0 - conf) * (1.0 - _phi(-freq_score)) / 0.5
+            conf = min(max(conf, 0.0), 0.999)
+        if conf >= opt.min_confidence:
+            return AliasingDecision(True, conf, evidence,
+                                    f'burst in the rest window ({burst:.1f} x floor): an element '
+                                    f'is in the spall while a shorter one would be empty')
+    if freq_score is None:
+        return AliasingDecision(None, 0.5, evidence, f'undetermined: {freq_note}')
+    beyond = freq_score < 0.0
+    conf = _phi(abs(freq_score))
+    text = (f'shaft-mode frequency ratio {evidence["freq_ratio_measured"]:.3f} vs predicted '
+            f'{r_short:.3f} (shorter) / {r_long:.3f} (longer than one spacing)')
+    if conf < opt.min_confidence:
+        return AliasingDecision(None, conf, evidence, f'undetermined: {text}')
+    return AliasingDecision(bool(beyond), conf, evidence, text)
