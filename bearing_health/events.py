@@ -44,7 +44,9 @@ class EventOptions:
     the level (noise powers) where an event's onset is read, or ``onset_fraction`` of the
     entry transient's first peak when higher. ``lead_correction``: share of the entry band's
     acausal kernel lead (zero-phase band) added back to the entry onset (the de-stress
-    response's own rise takes the rest). ``min_gap_samples``: shortest gap that the sample
+    response's own rise takes the rest); ``exit_lead_correction``: the same for the exit
+    onset (0: off; on the simulator the first corner contact is noise-limited and the full
+    lead overcorrects, on a clean single impulse it removes ~0.1 ms). ``min_gap_samples``: shortest gap that the sample
     rate resolves.
     """
 
@@ -58,6 +60,7 @@ class EventOptions:
     onset_level: float = 4.0
     onset_fraction: float = 0.1
     lead_correction: float = 0.5
+    exit_lead_correction: float = 0.0
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.2
     min_gap_samples: float = 3.0
@@ -323,6 +326,13 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     level_hi = base_hi + max(opt.exit_threshold * sd_hi, 0.01 * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     exit_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
+    # The zero-phase band spreads the impulse ahead of its onset by its kernel's lead at the
+    # relative level of the threshold (an impulse rises at once): add the lead back.
+    first = int(math.floor(exit_i))
+    local_peak = float(ens_hi[first:min(i_peak, first + quiet_n) + 1].max())
+    if local_peak > level_hi and opt.exit_lead_correction > 0.0:
+        exit_i += opt.exit_lead_correction * _kernel_lead_n(n, fs_hz, timing_band,
+                                 (level_hi - base_hi) / (local_peak - base_hi))
     exit_shift_n = float(offsets[0]) + exit_i
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     rows_lo = lo_c[grid]

@@ -1,10 +1,11 @@
 """
 Synthetic outer-race spall signals built from the physics (for the estimator tests).
 
-Per pass the element load drops along the Hertz de-stress curve Q = Q0 (1 - u^2)^1.5 over the
-pivot (physics.md A3) and is restored abruptly at the exit impact; the force drives a
-low-frequency shaft mode and the high-frequency resonance (physics.md A5, F8). Pass times
-carry a random slip (A4).
+Per pass the element load drops along the Hertz curve Q = Q0 (1 - u^2)^1.5 (a smooth step) over
+the pivot x_d / v (physics.md A3, B: the de-stress is step-like and low-frequency) and is
+restored abruptly at the exit impact, which excites the high-frequency resonance (F8); the force
+drives a low-frequency shaft mode and the resonance (physics.md A5). Pass times carry a random
+slip (A4).
 """
 
 import math

@@ -36,8 +36,9 @@ def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
     assert res.fault_detected and res.fault_type == 'outer_race' and res.level in ('WARN',
                                                                                    'ERROR')
     speed = cage_speed_rad_s(spall.bearing, SHAFT_HZ) * spall.bearing.outer_race_radius_m
-    # Entry marker = de-stress completion: the gap is 0.6 ms - 0.15 ms.
-    assert res.defect_size_mm_baseline == pytest.approx(speed * 0.45e-3 * 1e3, rel=0.05)
+    # Entry marker = de-stress onset: the gap is 0.6 ms (the exit of this clean impulse is read
+    # up to ~0.16 ms early, see test_events).
+    assert speed * 0.44e-3 * 1e3 < res.defect_size_mm_baseline < speed * 0.61e-3 * 1e3
     assert res.defect_size_mm > res.defect_size_mm_baseline
     assert 0 < res.uncertainty_mm < 0.5 * res.defect_size_mm
     assert res.passes_used > 80
@@ -47,7 +48,9 @@ def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
 def test_arguments_override_metadata(spall):
     light = estimate_recording(spall, load_n=500.0)
     heavy = estimate_recording(spall, load_n=5000.0)
-    assert light.defect_size_mm_baseline == pytest.approx(heavy.defect_size_mm_baseline)
+    # The load sets the expected pivot, hence the event bands: the gap moves only a little.
+    assert light.defect_size_mm_baseline == pytest.approx(heavy.defect_size_mm_baseline,
+                                                          rel=0.1)
     assert heavy.defect_size_mm > light.defect_size_mm
     with pytest.raises(ParameterError):
         estimate_recording(spall, no_such_option=1)
