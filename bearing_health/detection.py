@@ -96,20 +96,23 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     """
     df = freqs[1] - freqs[0]
     n_steps = max(3, int(2 * tolerance * base_hz * n_harmonics / (0.5 * df)) + 1)
-    best = None
-    for scale in np.linspace(1 - tolerance, 1 + tolerance, n_steps):
-        f0 = base_hz * scale
-        heights = [_line_db(rel_db, freqs, k * f0, half_width_bins)
-                   for k in range(1, n_harmonics + 1)]
-        heights = [h for h in heights if np.isfinite(h)]
-        if not heights:
-            continue
-        value = float(np.mean(heights))
-        if best is None or value > best[0]:
-            best = (value, scale, tuple(heights))
-    if best is None:
+    scales = np.linspace(1 - tolerance, 1 + tolerance, n_steps)
+    # Vectorised over scales and harmonics: the peak of rel_db within +-half_width_bins of
+    # each line (NaN where the window leaves the spectrum).
+    bins = np.rint(np.outer(scales, base_hz * np.arange(1, n_harmonics + 1)) / df).astype(int)
+    valid = (bins - half_width_bins >= 1) & (bins + half_width_bins < rel_db.size)
+    clipped = np.clip(bins, half_width_bins, rel_db.size - 1 - half_width_bins)
+    peak = np.max(np.stack([rel_db[clipped + j] for j in range(-half_width_bins,
+                                                               half_width_bins + 1)]), axis=0)
+    peak = np.where(valid, peak, np.nan)
+    counts = valid.sum(axis=1)
+    if not np.any(counts):
         return FamilyScore(fault_type, -np.inf, np.nan, 1.0, ())
-    value, scale, heights = best
+    means = np.where(counts > 0, np.nansum(np.where(valid, peak, 0.0), axis=1)
+                     / np.maximum(counts, 1), -np.inf)
+    i_best = int(np.argmax(means))
+    value, scale = float(means[i_best]), float(scales[i_best])
+    heights = tuple(float(h) for h in peak[i_best][valid[i_best]])
     sidebands = ()
     if sideband_hz:
         f0 = base_hz * scale

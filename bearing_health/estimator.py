@@ -41,6 +41,7 @@ class EstimatorOptions:
     ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that pushes
     the element into the spall (physics.md A3; SR 2008 use about 1 kg).
     ``kurtogram_levels``, ``max_ar_order``: depth of the kurtogram and the largest AR order.
+    ``decide_aliasing``: run the one-spacing decision (:mod:`bearing_health.aliasing`).
     """
 
     speed_tolerance: float = 0.015
@@ -56,6 +57,7 @@ class EstimatorOptions:
     size_events: bool = True
     kurtogram_levels: int = 5
     max_ar_order: int = 40
+    decide_aliasing: bool = True
 
 
 @dataclass
@@ -265,7 +267,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                             'exit_times_s': events.exit_times_s + t0,
                             'impact_band_hz': list(events.impact_band_hz)})
     depth = None if opt.depth_mm is None else opt.depth_mm * 1e-3
-    aliasing, alias_note = _aliasing(x, fs, bearing, shaft_eff, load_n, events)
+    if opt.decide_aliasing:
+        aliasing, alias_note = _aliasing(x, fs, bearing, shaft_eff, load_n, events)
+    else:
+        aliasing, alias_note = (False, float('nan')), 'one-spacing decision not run'
     if alias_note:
         notes.append(alias_note)
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,

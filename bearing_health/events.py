@@ -387,24 +387,21 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     entry_lag = np.zeros(idx0.size)
     exit_lag = np.zeros(idx0.size)
     good = np.ones(idx0.size, dtype=bool)
-    for k, i in enumerate(idx0):
-        best_e, best_x = -np.inf, -np.inf
-        for lag in lags:
-            a = seg.start + lag
-            b = seg.stop + lag
-            if a < 0 or b > offsets.size:
-                continue
-            c = float(np.real(np.vdot(template, rows_lo[k, a:b])))
-            if c > best_e:
-                best_e, entry_lag[k] = c, lag
-            a = seg_hi.start + lag
-            b = seg_hi.stop + lag
-            if a < 0 or b > offsets.size:
-                continue
-            c = float(np.dot(template_hi, rows_hi[k, a:b] - base_hi))
-            if c > best_x:
-                best_x, exit_lag[k] = c, lag
-        good[k] = best_e > 0.0
+    for rows, tmpl, part, lag_out, complex_rows in (
+            (rows_lo, template, seg, entry_lag, True),
+            (rows_hi - base_hi, template_hi, seg_hi, exit_lag, False)):
+        ok_lags = lags[(part.start + lags >= 0) & (part.stop + lags <= offsets.size)]
+        if ok_lags.size == 0 or tmpl.size == 0:
+            continue
+        a = part.start + ok_lags[0]
+        span = rows[:, a:part.stop + ok_lags[-1]]
+        windows = np.lib.stride_tricks.sliding_window_view(span, tmpl.size, axis=1)
+        corr = windows @ np.conj(tmpl) if complex_rows else windows @ tmpl
+        corr = np.real(corr)
+        best = np.argmax(corr, axis=1)
+        lag_out[:] = ok_lags[best]
+        if complex_rows:
+            good = corr[np.arange(best.size), best] > 0.0
     exits = (idx0 + exit_shift_n + exit_lag) / fs_hz
     entries = np.where(good, (idx0 + offsets[0] + entry_i + entry_lag) / fs_hz, np.nan)
     gaps = (exits - entries)[good]
