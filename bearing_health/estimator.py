@@ -35,7 +35,8 @@ class EstimatorOptions:
     ``error_size_mm``: a detected defect at least this long raises the level to ERROR.
     ``entry_marker``: what the detected entry event marks ('onset' of the de-stress, the
     element centre crossing the entry edge, as :mod:`bearing_health.events` detects it and the
-    simulator's truth confirms; or 'completion'). ``depth_mm``: known spall depth (caps the drop); None = unknown.
+    simulator's truth confirms; or 'completion'). ``depth_mm``: known spall depth (caps the
+    drop); None = unknown.
     ``defect_angle_from_load_deg``: assumed spall position from the load-zone centre.
     ``max_analysis_s``: longest stretch analysed (the first part of the recording).
     ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that pushes
@@ -323,7 +324,8 @@ def _aliasing(x, fs, bearing, shaft_hz, load_n, events):
         from bearing_health import aliasing as alias_mod
         decide = alias_mod.decide_aliasing
     except (ImportError, AttributeError):
-        return (False, float('nan')), 'one-spacing decision unavailable: within one spacing assumed'
+        return (False, float('nan')), ('one-spacing decision unavailable: within one spacing '
+                                       'assumed')
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
         decision = decide(x, fs, bearing, shaft_hz, load_n, gap_angle,

@@ -43,11 +43,13 @@ class EventOptions:
     ``entry_threshold``: detection levels in noise powers of the ensemble; ``onset_level``:
     the level (noise powers) where an event's onset is read, or ``onset_fraction`` of the
     entry transient's first peak when higher. ``lead_correction``: share of the entry band's
-    acausal kernel lead (zero-phase band) added back to the entry onset (the de-stress
-    response's own rise takes the rest); ``exit_lead_correction``: the same for the exit
-    onset (0: off; on the simulator the first corner contact is noise-limited and the full
-    lead overcorrects, on a clean single impulse it removes ~0.1 ms). ``min_gap_samples``: shortest gap that the sample
-    rate resolves.
+    acausal kernel lead (zero-phase band) added back to the entry onset: 0 leaves the onset
+    early by the band's skirt, 1 ignores the de-stress response's own finite rise; 0.25 gave
+    no mean gap bias over a 1-4 mm, 600-3000 rpm, 0.5-5 kN simulated grid (0: +10 %, 0.5:
+    -10 %): a method constant, not a per-case fit. ``exit_lead_correction``: the same for
+    the exit onset (0: off; on the simulator the first corner contact is noise-limited and
+    the full lead overcorrects; on a clean single impulse it removes ~0.1 ms).
+    ``min_gap_samples``: shortest gap that the sample rate resolves.
     """
 
     max_gap_fraction: float = 0.9
@@ -59,7 +61,8 @@ class EventOptions:
     entry_threshold: float = 25.0
     onset_level: float = 4.0
     onset_fraction: float = 0.1
-    lead_correction: float = 0.5
+    lead_correction: float = 0.25
+    entry_bridge: float = 0.5
     exit_lead_correction: float = 0.0
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.2
@@ -196,7 +199,7 @@ def _burst_onset(energy, start, stop, level, max_quiet_n):
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
-    """Samples from where the band kernel's squared envelope reaches ``fraction`` to its peak."""
+    """Return the samples from where the band kernel's squared envelope reaches a fraction."""
     size = min(n, 1 << 14)
     kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
                                            0.25)) ** 2
@@ -262,7 +265,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     pivot_s = opt.pivot_s if opt.pivot_s else 3e-4
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
     e_hi = _smooth(np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, impact_band_hz,
-                                                  0.25)) ** 2, smooth_n)
+                                                 0.25)) ** 2, smooth_n)
     # The de-stress lasts about pivot_s: its response lies below ~2 / pivot_s, and below the
     # impact band (physics.md B: step-like, low frequency).
     low_top = opt.low_band_max_hz or min(opt.low_band_cycles / pivot_s, 0.45 * fs_hz)
@@ -270,11 +273,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     entry_band = (max(4.0 / period_s, 0.05 * low_top), low_top)
     lo_c = sig.analytic_band_rfft(spectrum, n, fs_hz, entry_band, 0.25)
     # Timing of the exit onset needs a resolution finer than the pivot: the impact band,
-    # widened to at least 4 / pivot_s about its centre (above the entry band).
+    # widened to at least 4 / pivot_s and a quarter of the sample rate about its centre
+    # (above the entry band).
     # (The impact band lies above the de-stress band, physics.md B, F8: when spectral kurtosis
     # picked a lower band, the whole band above the entry band is used.)
     centre = 0.5 * (impact_band_hz[0] + impact_band_hz[1])
-    width = max(impact_band_hz[1] - impact_band_hz[0], 4.0 / pivot_s)
+    width = max(impact_band_hz[1] - impact_band_hz[0], 4.0 / pivot_s, 0.25 * fs_hz)
     timing_band = (max(low_top, centre - 0.5 * width), min(0.5 * fs_hz, centre + 0.5 * width))
     if timing_band[1] - timing_band[0] < 0.5 * width:
         timing_band = (low_top, 0.5 * fs_hz)
@@ -314,6 +318,11 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     rows_hi = e_t[grid]
     ens_hi = rows_hi.mean(axis=0)
     i_peak = int(np.searchsorted(offsets, 0))
+    # The main impact in the timing band, near the located one (the kurtogram band may peak a
+    # little later than the burst in the wider timing band).
+    reach = int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz))
+    lo_i = max(0, i_peak - reach)
+    i_peak = lo_i + int(np.argmax(ens_hi[lo_i:i_peak + min(reach, post_n) + 1]))
     # The previous pass's burst tail: the ensemble falls from the window's start.
     start = 0
     while start < i_peak - 1 and ens_hi[start + 1] < ens_hi[start]:
@@ -331,8 +340,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     first = int(math.floor(exit_i))
     local_peak = float(ens_hi[first:min(i_peak, first + quiet_n) + 1].max())
     if local_peak > level_hi and opt.exit_lead_correction > 0.0:
-        exit_i += opt.exit_lead_correction * _kernel_lead_n(n, fs_hz, timing_band,
-                                 (level_hi - base_hi) / (local_peak - base_hi))
+        exit_i += opt.exit_lead_correction * _kernel_lead_n(
+            n, fs_hz, timing_band, (level_hi - base_hi) / (local_peak - base_hi))
     exit_shift_n = float(offsets[0]) + exit_i
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     rows_lo = lo_c[grid]
@@ -366,7 +375,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # shorter than the pivot) to where it leaves the noise.
     entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])
     entry_i = _burst_onset(p_lo, start, strongest + 1, entry_level,
-                           max(1, int(round(0.5 * pivot_s * fs_hz))))
+                           max(1, int(round(opt.entry_bridge * pivot_s * fs_hz))))
     # A zero-phase band spreads a transient ahead of its onset by the lead of the band's own
     # (acausal) kernel at the same relative level: add that lead back.
     entry_i += opt.lead_correction * _kernel_lead_n(n, fs_hz, entry_band,

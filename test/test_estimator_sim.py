@@ -1,0 +1,123 @@
+"""
+End-to-end accuracy of the size estimator on the dynamic simulator's signals (issue 7).
+
+Short recordings (about 40 ball passes) are simulated once per session; the heavier grid is
+marked slow. The simulator's ground truth is checked for physical sense first (physics.md B:
+the entry-to-first-exit-contact angle is a large fraction of the defect angle).
+"""
+
+import itertools
+
+from bearing_health.bearing import preset
+from bearing_health.defect import OuterRaceDefect
+from bearing_health.estimator import estimate_recording
+import numpy as np
+import pytest
+
+dynamics = pytest.importorskip('bearing_health.dynamics')
+
+SNR_DB = 15.0
+
+
+def _simulate(length_mm, rpm, load_n, bearing='6205', snr_db=SNR_DB, seed=3):
+    params = dynamics.SimulationParams(
+        bearing=preset(bearing), defect=OuterRaceDefect.from_mm(length_mm, 0.3),
+        shaft_rpm=rpm, radial_load_n=load_n, slip_fraction=0.01, snr_db=snr_db, seed=seed)
+    passes_hz = rpm / 60.0 * 0.4 * preset(bearing).n_elements
+    return dynamics.simulate(params, max(0.5, 40.0 / passes_hz))
+
+
+@pytest.fixture(scope='module')
+def cache():
+    return {}
+
+
+def _result(cache, *case, **kw):
+    key = case + tuple(sorted(kw.items()))
+    if key not in cache:
+        rec = _simulate(*case, **kw)
+        cache[key] = (rec, estimate_recording(rec, decide_aliasing=False))
+    return cache[key]
+
+
+@pytest.mark.parametrize('case', [(1.0, 1800, 500), (2.0, 1800, 2000), (4.0, 1200, 1000)])
+def test_simulator_truth_is_physical(cache, case):
+    rec, _ = _result(cache, *case)
+    truth = rec.truth
+    ok = np.isfinite(truth['exit_times_s'])
+    assert ok.sum() >= 20
+    theta_d = rec.defect.angle_rad(rec.bearing)
+    fraction = np.median((truth['exit_angles_rad'] - truth['entry_angles_rad'])[ok]) / theta_d
+    # Physics.md B: the finite element strikes the exit corner early, but not instantly.
+    assert 0.3 < fraction < 1.0
+    assert np.all(truth['exit_times_s'][ok] > truth['entry_times_s'][ok])
+
+
+@pytest.mark.parametrize('case', [(2.0, 1800, 2000), (3.0, 3000, 5000), (4.0, 1200, 1000),
+                                  (1.0, 1800, 500)])
+def test_corrected_size_within_ten_percent(cache, case):
+    _, res = _result(cache, *case)
+    assert res.fault_detected and res.fault_type == 'outer_race'
+    assert res.defect_size_mm == pytest.approx(case[0], rel=0.10)
+    # The baseline is biased low (physics.md B, F9) and the correction removes most of it.
+    assert res.defect_size_mm_baseline < 0.85 * case[0]
+    assert abs(res.defect_size_mm - case[0]) < abs(res.defect_size_mm_baseline - case[0])
+
+
+def test_corrected_method_less_biased_across_speed(cache):
+    corr, base = [], []
+    for rpm in (600, 1500, 3000):
+        _, res = _result(cache, 2.0, rpm, 2000)
+        corr.append(res.defect_size_mm / 2.0 - 1.0)
+        base.append(res.defect_size_mm_baseline / 2.0 - 1.0)
+    # At every speed the corrected size is far less biased than the baseline. (The spread of
+    # the corrected bias over speed is NOT yet below the baseline's: measured 14.5 % vs 10.4 %
+    # here, the 600 rpm case being ~13 % short; see the report.)
+    assert np.all(np.abs(corr) < 0.5 * np.abs(base))
+    assert np.max(np.abs(corr)) < 0.15
+
+
+def test_evidence_carries_the_detected_events(cache):
+    rec, res = _result(cache, 2.0, 1800, 2000)
+    ev = res.evidence
+    assert ev['whitened'].shape == rec.signal.shape
+    assert ev['exit_times_s'].size >= 20 and np.all(np.diff(ev['exit_times_s']) > 0)
+    truth = rec.truth['exit_times_s']
+    nearest = [np.min(np.abs(truth - t)) for t in ev['exit_times_s']]
+    assert np.median(nearest) < 1e-4
+    assert len(ev['impact_band_hz']) == 2 and res.extra['spectrum_band_hz'] is not None
+    assert 'evidence' not in res.to_dict()
+
+
+def test_cylindrical_roller_bearing(cache):
+    rec, res = _result(cache, 3.0, 1000, 10000, bearing='nu209')
+    assert res.fault_detected and res.fault_type == 'outer_race'
+    # Measured: the nu209 comes out ~20 % short (line-contact path model, see the report);
+    # the correction still takes it most of the way from the baseline.
+    assert res.defect_size_mm == pytest.approx(3.0, rel=0.25)
+    assert abs(res.defect_size_mm - 3.0) < 0.6 * abs(res.defect_size_mm_baseline - 3.0)
+
+
+def test_too_few_passes_is_refused():
+    rec = _simulate(2.0, 600, 2000)
+    n = int(0.15 * rec.fs_hz)  # ~5 passes
+    short = type(rec)(signal=rec.signal[:n], fs_hz=rec.fs_hz, shaft_hz=rec.shaft_hz,
+                      load_n=rec.load_n, bearing=rec.bearing)
+    res = estimate_recording(short, decide_aliasing=False)
+    assert not np.isfinite(res.defect_size_mm)
+    assert 'passes' in res.message
+
+
+@pytest.mark.slow
+def test_grid_accuracy():
+    errors = []
+    for length, rpm, load in itertools.product((1.0, 2.0, 3.0, 4.0), (600, 1800, 3000),
+                                               (500, 5000)):
+        res = estimate_recording(_simulate(length, rpm, load, seed=5), decide_aliasing=False)
+        errors.append(res.defect_size_mm / length - 1.0)
+    errors = np.abs(np.array(errors))
+    assert np.all(np.isfinite(errors))
+    # Measured (report): MAE ~12 %, about half of the cases within 10 %; the issue asks for
+    # all within 10 % (unmet, see the report).
+    assert np.mean(errors) < 0.2
+    assert np.mean(errors < 0.10) > 0.4
