@@ -1,5 +1,6 @@
 """Real data: the CWRU bearing records in ../shared/data/cwru (skipped when absent)."""
 
+import math
 from pathlib import Path
 
 from bearing_health import sources
@@ -26,8 +27,9 @@ def results():
     out = {}
     for name, (rpm, fs, _) in RECORDS.items():
         rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
+        # The whole record (about 10 s), as a user would run it.
         out[name] = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0,
-                                       max_analysis_s=3.0)
+                                       decide_aliasing=False)
     return out
 
 
@@ -58,10 +60,21 @@ def test_larger_pit_gives_larger_size_at_48_khz(results):
     assert large.defect_size_mm_baseline > small.defect_size_mm_baseline
 
 
-def test_12_khz_small_pit_is_sized_smaller_or_flagged(results):
-    # A 0.178 mm pit takes about one sample at 12 kHz: the timing must not be confident.
+def test_12_khz_small_pit_is_refused_not_sized(results):
+    # A 0.178 mm pit takes about one sample at 12 kHz: no confident size, and a reason.
     small = results['1772_OR@6_7_DE12.npz']
-    large = results['1772_OR@6_21_DE12.npz']
-    assert large.passes_used > 0
-    assert (small.defect_size_mm < large.defect_size_mm
-            or small.uncertainty_mm >= 0.5 * small.defect_size_mm)
+    assert small.fault_type == 'outer_race'
+    assert math.isnan(small.defect_size_mm) or small.uncertainty_mm >= 0.5 * small.defect_size_mm
+    assert 'size not estimated' in small.message or 'unreliable' in small.message
+
+
+def test_first_three_seconds_agree_on_the_order(results):
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    sizes = {}
+    for name in ('1797_OR@6_7_DE48.npz', '1797_OR@6_21_DE48.npz'):
+        rec = sources.read_input(DATA / name, channel='DE', fs_hz=48000.0)
+        sizes[name] = estimate_recording(rec, bearing=preset('6205'), shaft_hz=1797 / 60.0,
+                                         max_analysis_s=3.0, decide_aliasing=False)
+    assert (sizes['1797_OR@6_21_DE48.npz'].defect_size_mm
+            > sizes['1797_OR@6_7_DE48.npz'].defect_size_mm)
