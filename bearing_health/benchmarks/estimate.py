@@ -40,17 +40,20 @@ def _simulated(args):
         print(f'simulated grid: skipped ({error})')
         return
     if args.quick:
-        lengths, speeds, loads = (1.0, 3.0), (600.0, 1800.0, 3000.0), (2000.0,)
+        lengths, speeds, loads = (1.0, 2.0, 4.0), (600.0, 1800.0, 3000.0), (2000.0,)
     else:
         lengths = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 20.0)
         speeds = (300.0, 600.0, 1200.0, 1800.0, 3000.0, 3600.0)
         loads = (500.0, 2000.0, 5000.0)
-    spacing_mm = preset('6205').element_spacing_rad * preset('6205').outer_race_radius_m * 1e3
+    bearing = preset('6205')
+    spacing_mm = bearing.element_spacing_rad * bearing.outer_race_radius_m * 1e3
     rows = []
+    print('simulated 6205 spalls (0.3 mm deep, 1 % slip, 15 dB SNR): size (mm) and error (%)')
+    print(f'  {"L mm":>5} {"rpm":>5} {"load N":>6} {"corrected":>14} {"baseline":>14}  note')
     for length, rpm, load in itertools.product(lengths, speeds, loads):
         params = SimulationParams(defect=OuterRaceDefect.from_mm(length, 0.3), shaft_rpm=rpm,
                                   radial_load_n=load, slip_fraction=0.01, snr_db=15.0, seed=1)
-        duration = max(0.3, 30.0 / (rpm / 60.0 * 3.58))
+        duration = max(0.5, 40.0 / (rpm / 60.0 * 3.58))
         try:
             rec = simulate(params, duration)
         except Exception as error:  # noqa: B902 - report and go on with the grid
@@ -59,22 +62,42 @@ def _simulated(args):
         res = estimate_recording(rec)
         rows.append((length, rpm, load, res.defect_size_mm, res.defect_size_mm_baseline,
                      res.beyond_one_spacing, length > spacing_mm))
-    print('simulated 6205 spalls (0.3 mm deep, 1 % slip, 15 dB SNR): size error, % of length')
+        corr = (f'{res.defect_size_mm:5.2f} ({100 * (res.defect_size_mm / length - 1):+4.0f})'
+                if np.isfinite(res.defect_size_mm) else '  not sized   ')
+        base = (f'{res.defect_size_mm_baseline:5.2f} '
+                f'({100 * (res.defect_size_mm_baseline / length - 1):+4.0f})'
+                if np.isfinite(res.defect_size_mm_baseline) else '  not sized   ')
+        note = '' if np.isfinite(res.defect_size_mm) else res.message.split('; ')[-1][:60]
+        print(f'  {length:5.1f} {rpm:5.0f} {load:6.0f} {corr:>14} {base:>14}  {note}')
+    print('  per speed, defects 1-4 mm (within one spacing): error % of length')
     print(f'  {"rpm":>6} {"n":>3} {"corr MAE":>9} {"corr bias":>9} {"base MAE":>9} '
           f'{"base bias":>9}')
+    biases = {'corr': [], 'base': []}
     for rpm in speeds:
-        sel = [r for r in rows if r[1] == rpm and r[0] >= 1.0 and np.isfinite(r[3])]
+        sel = [r for r in rows if r[1] == rpm and 1.0 <= r[0] <= 4.0 and np.isfinite(r[3])]
         if not sel:
             continue
         corr = np.array([100 * (r[3] / r[0] - 1) for r in sel])
         base = np.array([100 * (r[4] / r[0] - 1) for r in sel])
+        biases['corr'].append(np.mean(corr))
+        biases['base'].append(np.mean(base))
         print(f'  {rpm:6.0f} {len(sel):3d} {np.mean(np.abs(corr)):9.1f} {np.mean(corr):9.1f} '
               f'{np.mean(np.abs(base)):9.1f} {np.mean(base):9.1f}')
+    sel = [r for r in rows if 1.0 <= r[0] <= 4.0]
+    sized = [r for r in sel if np.isfinite(r[3])]
+    if sized:
+        corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
+        base = np.array([abs(r[4] / r[0] - 1) for r in sized])
+        print(f'  1-4 mm: {len(sized)}/{len(sel)} sized; corrected MAE {100 * corr.mean():.1f} % '
+              f'({100 * np.mean(corr < 0.1):.0f} % within 10 %), baseline MAE '
+              f'{100 * base.mean():.1f} %; speed-bias spread corrected '
+              f'{np.ptp(biases["corr"]):.1f} % vs baseline {np.ptp(biases["base"]):.1f} % '
+              f'(goals: MAE <= 5 %, spread <= 3 %)')
     decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
     if decided:
         right = sum(r[5] == r[6] for r in decided)
         print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
-              f'(the decision is still a placeholder: always "within one spacing")')
+              f'(bearing_health.aliasing; goal >= 95 %)')
 
 
 def _cwru():
@@ -82,28 +105,44 @@ def _cwru():
     if not folder.is_dir():
         print(f'CWRU: data folder absent ({folder})')
         return
-    print('CWRU drive-end records (size vs EDM diameter; load unknown, 1000 N assumed):')
+    print('CWRU drive-end records (size vs EDM pit diameter; load unknown, 1000 N assumed; '
+          'first 3 s / whole record):')
     for name, (rpm, fs, edm) in CWRU.items():
         rec = sources.read_input(folder / name, channel='DE', fs_hz=fs)
-        res = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0)
-        size = (f'{res.defect_size_mm:.2f} +- {res.uncertainty_mm:.2f} mm (baseline '
-                f'{res.defect_size_mm_baseline:.2f})' if res.passes_used else 'not sized')
+        parts = []
+        for seconds in (3.0, 10.0):
+            res = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0,
+                                     max_analysis_s=seconds, decide_aliasing=False)
+            if np.isfinite(res.defect_size_mm):
+                parts.append(f'{res.defect_size_mm:.2f} +- {res.uncertainty_mm:.2f} mm '
+                             f'(baseline {res.defect_size_mm_baseline:.2f})')
+            elif res.fault_type == 'outer_race':
+                parts.append('not sized: ' + res.message.split('size not estimated: ')[-1][:50])
+            else:
+                parts.append('-')
         print(f'  {name:24s} {res.fault_type:10s} conf {res.detection_confidence:.2f} '
-              f'BPFO {res.bpfo_hz:7.2f} Hz  {size}  EDM {edm if edm else "-"} mm')
+              f'BPFO {res.bpfo_hz:7.2f} Hz  EDM {edm if edm else "-"} mm')
+        print(f'      3 s: {parts[0]}   10 s: {parts[1]}')
+    print('  (an EDM pit of 0.18-0.53 mm is not a spall the ball drops into: the event-timing '
+          'size overestimates it; only the order of the two 48 kHz records is asserted)')
 
 
 def _throughput():
     from bearing_health.dynamics import simulate, SimulationParams
-    rec = simulate(SimulationParams(), 1.0)
-    estimate_recording(rec)
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        estimate_recording(Recording(signal=rec.signal, fs_hz=rec.fs_hz, shaft_hz=rec.shaft_hz,
-                                     load_n=rec.load_n, bearing=rec.bearing))
-        times.append(time.perf_counter() - start)
-    print(f'throughput: 1 s at {rec.fs_hz:g} Hz analysed in {1e3 * min(times):.0f} ms '
-          f'(median {1e3 * float(np.median(times)):.0f} ms; target <= 50 ms)')
+    rec = simulate(SimulationParams(snr_db=15.0, seed=1), 1.0)
+    plain = Recording(signal=rec.signal, fs_hz=rec.fs_hz, shaft_hz=rec.shaft_hz,
+                      load_n=rec.load_n, bearing=rec.bearing)
+    for label, options in (('detection + events + size', {'decide_aliasing': False}),
+                           ('with the one-spacing decision', {})):
+        estimate_recording(plain, **options)
+        times = []
+        for _ in range(7):
+            start = time.perf_counter()
+            estimate_recording(plain, **options)
+            times.append(time.perf_counter() - start)
+        print(f'throughput ({label}): 1 s at {rec.fs_hz:g} Hz analysed in '
+              f'{1e3 * min(times):.0f} ms (median {1e3 * float(np.median(times)):.0f} ms; '
+              f'target <= 50 ms)')
 
 
 def run(args):
