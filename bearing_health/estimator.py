@@ -217,7 +217,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                     'kurtosis': kurt.best_kurtosis,
                     'family_scores_db': {k: v.score_db for k, v in decision.scores.items()},
                     'load_n': None, 'defect_size_mm_corrected_short': None,
-                    'spectrum_band_hz': None if band is None else list(band)}
+                    'spectrum_band_hz': [0.0, 0.5 * fs] if band is None else list(band)}
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -264,14 +264,21 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         result.message = '; '.join(notes)
         return result
     t0 = float(recording.start_time_s or 0.0)
-    result.evidence.update({'entry_times_s': events.entry_times_s + t0,
+    result.evidence.update({'spectrum_band_hz': result.extra['spectrum_band_hz'],
+                            'entry_times_s': events.entry_times_s + t0,
                             'exit_times_s': events.exit_times_s + t0,
                             'impact_band_hz': list(events.impact_band_hz)})
     depth = None if opt.depth_mm is None else opt.depth_mm * 1e-3
     if opt.decide_aliasing:
-        aliasing, alias_note = _aliasing(x, fs, bearing, shaft_eff, load_n, events)
+        aliasing, alias_note, alias_evidence = _aliasing(x, fs, bearing, shaft_eff, load_n,
+                                                         events)
+        result.extra['aliasing_evidence'] = {k: v for k, v in alias_evidence.items()
+                                             if isinstance(v, (bool, int, float, str))}
     else:
         aliasing, alias_note = (False, float('nan')), 'one-spacing decision not run'
+    if 2.0 / pivot_s > 0.45 * fs:
+        notes.append(f'the sample rate limits the entry band to {events.entry_band_hz[1]:.0f} '
+                     f'Hz (the de-stress needs ~{2.0 / pivot_s:.0f} Hz): event timing coarse')
     if alias_note:
         notes.append(alias_note)
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
@@ -315,25 +322,31 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
 
 def _aliasing(x, fs, bearing, shaft_hz, load_n, events):
     """
-    Return ``((beyond_one_spacing, score), note)`` from the one-spacing decision (physics.md D5).
+    Return ``((beyond_one_spacing, confidence), note, evidence)``: the one-spacing decision.
 
-    Uses :func:`bearing_health.aliasing.decide_aliasing` when that module is available; without
-    it the defect is taken as within one spacing (timing alone cannot tell, D5) and said so.
+    Uses :func:`bearing_health.aliasing.decide_aliasing` (physics.md D5) when that module is
+    available; without it the defect is taken as within one spacing (timing alone cannot
+    tell) and said so.
     """
     try:
         from bearing_health import aliasing as alias_mod
         decide = alias_mod.decide_aliasing
     except (ImportError, AttributeError):
-        return (False, float('nan')), ('one-spacing decision unavailable: within one spacing '
-                                       'assumed')
+        return ((False, float('nan')), 'one-spacing decision unavailable: within one spacing '
+                'assumed', {})
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
         decision = decide(x, fs, bearing, shaft_hz, load_n, gap_angle,
                           exit_times_s=events.exit_times_s, entry_times_s=events.entry_times_s)
     except BearingHealthError as error:
-        return (False, float('nan')), f'one-spacing decision failed ({error}): within assumed'
-    beyond = decision.beyond_one_spacing
-    if beyond is None:
-        return (False, float(decision.confidence)), ('one-spacing decision undecided: within '
-                                                     'one spacing assumed')
-    return (bool(beyond), float(decision.confidence)), ''
+        return (False, float('nan')), f'one-spacing decision failed ({error}): within assumed', {}
+    evidence = dict(getattr(decision, 'evidence', {}) or {})
+    note = ''
+    if decision.beyond_one_spacing is None:
+        note = ('one-spacing decision undecided'
+                + (f' ({decision.reason})' if getattr(decision, 'reason', '') else '')
+                + ': within one spacing assumed')
+    elif decision.beyond_one_spacing:
+        note = (f'defect longer than one element spacing (confidence '
+                f'{decision.confidence:.2f}): unaliased size reported')
+    return sizing.aliasing_decision(decision), note, evidence

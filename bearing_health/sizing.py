@@ -258,12 +258,19 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s})
 
 
-def aliasing_decision(features):
+def aliasing_decision(decision):
     """
-    Decide whether the defect is longer than one element spacing (physics.md D5).
+    Return ``(beyond_one_spacing, confidence)`` from a one-spacing decision (physics.md D5).
 
-    ``features`` is a dict of measured figures; returns ``(beyond_one_spacing, score)`` with
-    score > 0 favouring "beyond". Placeholder until the feature set is calibrated.
+    ``decision`` is a :class:`bearing_health.aliasing.AliasingDecision` (features timing alone
+    cannot give: stiffness-driven low-frequency response, impact pattern) or None. An
+    undetermined or missing decision counts as "within one spacing" (confidence NaN / its
+    own), since the timing then reads theta_d mod phi and cannot say more.
     """
-    score = float(features.get('score', -1.0))
-    return score > 0.0, score
+    if decision is None:
+        return False, float('nan')
+    beyond = getattr(decision, 'beyond_one_spacing', None)
+    confidence = float(getattr(decision, 'confidence', float('nan')))
+    if beyond is None:
+        return False, confidence
+    return bool(beyond), confidence
