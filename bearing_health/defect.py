@@ -150,30 +150,83 @@ def defect_profile(bearing, defect):
     return DefectProfile(params, floor_theta, floor_depth)
 
 
+# --- kernel geometry ------------------------------------------------------------------------
+# ``kernel_geometry`` precomputes, once per defect, everything the contact needs that does not
+# depend on the element: angles relative to the spall centre and the four corner points (entry
+# corner, entry wall foot, exit wall foot, exit corner) in Cartesian coordinates of a frame whose
+# x axis points at the spall centre. An element at angle ``rel`` from the centre then sees a
+# corner P at local (P . e_r, P . e_t) = (Px cos rel + Py sin rel, Py cos rel - Px sin rel):
+# the same numbers as R cos(theta_P - theta), R sin(theta_P - theta) to round-off, but with one
+# cosine/sine pair per call (or none, when the caller rotates a known one) instead of four.
+G_CENTRE = 0
+G_COS = 1
+G_SIN = 2
+G_ENTRY = 3
+G_EXIT = 4
+G_WALL_A = 5
+G_WALL_B = 6
+G_DEPTH = 7
+G_RADIUS = 8
+G_ENABLED = 9
+G_HALF = 10
+G_FLOOR_MIN = 11
+G_POINTS = 12
+G_INV_ENTRY_LEN2 = 20
+G_INV_EXIT_LEN2 = 21
+N_GEOM = 22
+TWO_PI = 2.0 * math.pi
+
+
+def kernel_geometry(params, floor_depth):
+    """
+    Return the precomputed kernel geometry of a profile (float array of ``N_GEOM`` entries).
+
+    ``params`` and ``floor_depth`` are a :class:`DefectProfile`'s arrays; the result feeds
+    :func:`outer_contact_rotated`.
+    """
+    params = np.asarray(params, dtype=np.float64)
+    geom = np.zeros(N_GEOM)
+    centre = float(params[0])
+    geom[G_CENTRE] = centre
+    geom[G_COS] = math.cos(centre)
+    geom[G_SIN] = math.sin(centre)
+    geom[G_RADIUS] = params[6]
+    geom[G_ENABLED] = params[7]
+    geom[G_DEPTH] = params[5]
+    geom[G_HALF] = 0.5 * (params[2] - params[1])
+    floor_depth = np.asarray(floor_depth, dtype=np.float64)
+    geom[G_FLOOR_MIN] = float(np.min(floor_depth)) if floor_depth.size else 0.0
+    radius, depth = float(params[6]), float(params[5])
+    # Points in kernel order (entry corner, entry wall foot, exit wall foot, exit corner):
+    # index in params, radius, and where the relative angle goes.
+    points = ((1, radius, G_ENTRY), (3, radius + depth, G_WALL_A),
+              (4, radius + depth, G_WALL_B), (2, radius, G_EXIT))
+    for k, (index, corner_radius, slot) in enumerate(points):
+        rel = float(params[index]) - centre
+        rel -= TWO_PI * math.floor((rel + math.pi) / TWO_PI)
+        geom[slot] = rel
+        geom[G_POINTS + 2 * k] = corner_radius * math.cos(rel)
+        geom[G_POINTS + 2 * k + 1] = corner_radius * math.sin(rel)
+    # Squared wall lengths do not change with the rotation into the element's frame.
+    for index, first in ((G_INV_ENTRY_LEN2, G_POINTS), (G_INV_EXIT_LEN2, G_POINTS + 4)):
+        length2 = ((geom[first + 2] - geom[first]) ** 2
+                   + (geom[first + 3] - geom[first + 1]) ** 2)
+        geom[index] = 1.0 / length2 if length2 > 0.0 else 0.0
+    return np.ascontiguousarray(geom)
+
+
 @numba.njit(cache=True, inline='always')
 def _wrap(angle):
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return angle - TWO_PI * math.floor((angle + math.pi) / TWO_PI)
 
 
 @numba.njit(cache=True, inline='always')
-def _segment_contact(rho, r, theta, a_theta, a_rad, b_theta, b_rad):
-    """
-    Penetration and unit normal (radial, tangential) of the circle against segment AB.
-
-    Coordinates are local: the element centre is at (rho, 0); the radial axis points outward
-    along theta and the tangential axis towards +theta.
-    """
-    ax = a_rad * math.cos(a_theta - theta)
-    ay = a_rad * math.sin(a_theta - theta)
-    bx = b_rad * math.cos(b_theta - theta)
-    by = b_rad * math.sin(b_theta - theta)
+def _segment_local(rho, r, ax, ay, bx, by, inv_length2):
+    # Closest point of AB to the centre (rho, 0); inv_length2 = 1 / |AB|^2 (0: a point).
     ex = bx - ax
     ey = by - ay
-    length2 = ex * ex + ey * ey
-    t = 0.0
-    if length2 > 0.0:
-        t = ((rho - ax) * ex + (0.0 - ay) * ey) / length2
-        t = min(1.0, max(0.0, t))
+    t = ((rho - ax) * ex + (0.0 - ay) * ey) * inv_length2
+    t = min(1.0, max(0.0, t))
     px = ax + t * ex
     py = ay + t * ey
     dx = rho - px
@@ -182,6 +235,112 @@ def _segment_contact(rho, r, theta, a_theta, a_rad, b_theta, b_rad):
     if dist <= 0.0:
         return r, -1.0, 0.0
     return r - dist, dx / dist, dy / dist
+
+
+@numba.njit(cache=True, inline='always')
+def _inverse_length2(ax, ay, bx, by):
+    length2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay)
+    return 1.0 / length2 if length2 > 0.0 else 0.0
+
+
+@numba.njit(cache=True, inline='always')
+def segment_contact_local(rho, r, ax, ay, bx, by):
+    """
+    Penetration and unit normal (radial, tangential) of the circle against segment AB.
+
+    Local coordinates: the element centre is at (rho, 0), the first axis points outward along
+    the element's angle and the second towards +theta; A = (ax, ay), B = (bx, by).
+    """
+    return _segment_local(rho, r, ax, ay, bx, by, _inverse_length2(ax, ay, bx, by))
+
+
+@numba.njit(cache=True, inline='always')
+def segment_contact(rho, r, theta, a_theta, a_rad, b_theta, b_rad):
+    """
+    Penetration and unit normal (radial, tangential) of the circle against segment AB.
+
+    The element centre is at radius ``rho`` on angle ``theta``; A and B are given in polar
+    coordinates (angle, radius) of the outer ring. Returns ``(penetration_m, n_radial,
+    n_tangential)`` like :func:`segment_contact_local`.
+    """
+    return segment_contact_local(
+        rho, r, a_rad * math.cos(a_theta - theta), a_rad * math.sin(a_theta - theta),
+        b_rad * math.cos(b_theta - theta), b_rad * math.sin(b_theta - theta))
+
+
+_segment_contact = segment_contact  # former private name
+
+
+@numba.njit(cache=True, inline='always')
+def _interp(x, xp, fp):
+    """Return ``np.interp(x, xp, fp)`` for a scalar (same formula, no array set-up)."""
+    n = xp.shape[0]
+    if x <= xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:
+        return fp[n - 1]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    if xp[lo] == x:
+        return fp[lo]
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    return slope * (x - xp[lo]) + fp[lo]
+
+
+@numba.njit(cache=True, inline='always')
+def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax, ay, bx, by,
+                  xx, xy, inv_entry, inv_exit, centre, floor_min, floor_theta, floor_depth):
+    """
+    Minimum-distance contact from the corner points in the element's local frame.
+
+    Returns ``(penetration_m, n_radial, n_tangential, exit_wall_penetration_m)``.
+    """
+    intact = rho + r - radius
+    best = -1.0
+    sum_r = 0.0
+    sum_t = 0.0
+    # Intact arc, only where the element's angle is outside the spall.
+    if rel <= e_rel or rel >= x_rel:
+        best = intact
+        if intact > 0.0:
+            sum_r -= intact
+    # Entry wall: corner (entry, R_o) to wall foot (wall_a, R_o + depth).
+    pen, nr, nt = _segment_local(rho, r, ex, ey, ax, ay, inv_entry)
+    if pen > best:
+        best = pen
+    if pen > 0.0:
+        sum_r += pen * nr
+        sum_t += pen * nt
+    # Exit wall: wall foot (wall_b, R_o + depth) to corner (exit, R_o).
+    exit_pen, nr, nt = _segment_local(rho, r, bx, by, xx, xy, inv_exit)
+    if exit_pen > best:
+        best = exit_pen
+    if exit_pen > 0.0:
+        sum_r += exit_pen * nr
+        sum_t += exit_pen * nt
+    # Floor (radial), between the wall feet; skipped when even its shallowest point can
+    # neither touch nor beat the best candidate (same result).
+    if wa_rel < rel < wb_rel:
+        bound = rho + r - (radius + floor_min)
+        if bound > best or bound > 0.0:
+            floor = _interp(centre + rel, floor_theta, floor_depth)
+            pen = rho + r - (radius + floor)
+            if pen > best:
+                best = pen
+            if pen > 0.0:
+                sum_r -= pen
+    if best <= 0.0:
+        return best, -1.0, 0.0, exit_pen
+    norm = math.sqrt(sum_r * sum_r + sum_t * sum_t)
+    if norm == 0.0:
+        return best, -1.0, 0.0, exit_pen
+    return best, sum_r / norm, sum_t / norm, exit_pen
 
 
 @numba.njit(cache=True)
@@ -197,52 +356,62 @@ def outer_contact(theta, rho, r, params, floor_theta, floor_depth):
     intact = rho + r - radius
     if params[7] == 0.0:
         return intact, -1.0, 0.0
-    rel = _wrap(theta - params[0])
+    centre = params[0]
+    rel = _wrap(theta - centre)
     half = 0.5 * (params[2] - params[1])
     margin = 2.0 * r / radius
     if abs(rel) > half + margin:
         return intact, -1.0, 0.0
     depth = params[5]
-    entry = params[0] + _wrap(params[1] - params[0])
-    exit_ = params[0] + _wrap(params[2] - params[0])
-    wall_a = params[0] + _wrap(params[3] - params[0])
-    wall_b = params[0] + _wrap(params[4] - params[0])
-    local_theta = params[0] + rel
-    best = -1.0
-    sum_r = 0.0
-    sum_t = 0.0
-    # Intact arc, only where the element's angle is outside the spall.
-    if local_theta <= entry or local_theta >= exit_:
-        best = intact
-        if intact > 0.0:
-            sum_r -= intact
-    # Entry wall: corner (entry, R_o) to wall foot (wall_a, R_o + depth).
-    pen, nr, nt = _segment_contact(rho, r, local_theta, entry, radius, wall_a, radius + depth)
-    if pen > best:
-        best = pen
-    if pen > 0.0:
-        sum_r += pen * nr
-        sum_t += pen * nt
-    pen, nr, nt = _segment_contact(rho, r, local_theta, wall_b, radius + depth, exit_, radius)
-    if pen > best:
-        best = pen
-    if pen > 0.0:
-        sum_r += pen * nr
-        sum_t += pen * nt
-    # Floor (radial), between the wall feet.
-    if wall_a < local_theta < wall_b:
-        floor = np.interp(local_theta, floor_theta, floor_depth)
-        pen = rho + r - (radius + floor)
-        if pen > best:
-            best = pen
-        if pen > 0.0:
-            sum_r -= pen
-    if best <= 0.0:
-        return best, -1.0, 0.0
-    norm = math.sqrt(sum_r * sum_r + sum_t * sum_t)
-    if norm == 0.0:
-        return best, -1.0, 0.0
-    return best, sum_r / norm, sum_t / norm
+    e_rel = _wrap(params[1] - centre)
+    x_rel = _wrap(params[2] - centre)
+    wa_rel = _wrap(params[3] - centre)
+    wb_rel = _wrap(params[4] - centre)
+    # Corner points in the element's local frame (physics.md A3).
+    deep = radius + depth
+    ex = radius * math.cos(e_rel - rel)
+    ey = radius * math.sin(e_rel - rel)
+    ax = deep * math.cos(wa_rel - rel)
+    ay = deep * math.sin(wa_rel - rel)
+    bx = deep * math.cos(wb_rel - rel)
+    by = deep * math.sin(wb_rel - rel)
+    xx = radius * math.cos(x_rel - rel)
+    xy = radius * math.sin(x_rel - rel)
+    pen, n_r, n_t, _ = _contact_core(
+        rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax, ay, bx, by, xx, xy,
+        _inverse_length2(ex, ey, ax, ay), _inverse_length2(bx, by, xx, xy), centre, -math.inf,
+        floor_theta, floor_depth)
+    return pen, n_r, n_t
+
+
+@numba.njit(cache=True, inline='always')
+def outer_contact_rotated(rel, c_rel, s_rel, rho, r, geom, floor_theta, floor_depth):
+    """
+    :func:`outer_contact` from the precomputed :func:`kernel_geometry` (the fast path).
+
+    ``rel`` is the element's angle from the spall centre (wrapped to -pi..pi) and ``(c_rel,
+    s_rel)`` its cosine and sine, which the caller usually has already. Returns
+    ``(penetration_m, n_radial, n_tangential, exit_wall_penetration_m)``: the same contact as
+    :func:`outer_contact` to round-off, plus the approach to the exit wall segment alone (the
+    first touch of the exit wall, for the ground truth).
+    """
+    radius = geom[G_RADIUS]
+    intact = rho + r - radius
+    if geom[G_ENABLED] == 0.0 or abs(rel) > geom[G_HALF] + 2.0 * r / radius:
+        return intact, -1.0, 0.0, -1.0
+    p = G_POINTS
+    ex = geom[p] * c_rel + geom[p + 1] * s_rel
+    ey = geom[p + 1] * c_rel - geom[p] * s_rel
+    ax = geom[p + 2] * c_rel + geom[p + 3] * s_rel
+    ay = geom[p + 3] * c_rel - geom[p + 2] * s_rel
+    bx = geom[p + 4] * c_rel + geom[p + 5] * s_rel
+    by = geom[p + 5] * c_rel - geom[p + 4] * s_rel
+    xx = geom[p + 6] * c_rel + geom[p + 7] * s_rel
+    xy = geom[p + 7] * c_rel - geom[p + 6] * s_rel
+    return _contact_core(rel, rho, r, radius, geom[G_ENTRY], geom[G_EXIT], geom[G_WALL_A],
+                         geom[G_WALL_B], ex, ey, ax, ay, bx, by, xx, xy, geom[G_INV_ENTRY_LEN2],
+                         geom[G_INV_EXIT_LEN2], geom[G_CENTRE], geom[G_FLOOR_MIN], floor_theta,
+                         floor_depth)
 
 
 @numba.njit(cache=True)

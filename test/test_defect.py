@@ -3,8 +3,9 @@
 import math
 
 from bearing_health.bearing import preset
-from bearing_health.defect import (defect_profile, LOAD_ZONE_ANGLE_RAD, no_defect_profile,
-                                   outer_contact, outer_contacts, OuterRaceDefect)
+from bearing_health.defect import (defect_profile, kernel_geometry, LOAD_ZONE_ANGLE_RAD,
+                                   no_defect_profile, outer_contact, outer_contact_rotated,
+                                   outer_contacts, OuterRaceDefect, segment_contact)
 from bearing_health.errors import ParameterError
 import numpy as np
 import pytest
@@ -177,3 +178,73 @@ def test_vectorised_kernel_matches_the_scalar_one():
                                        profile.floor_depth)
     for j in range(41):
         assert (pen[j], n_rad[j], n_tan[j]) == contact(profile, theta[j], rho[j])
+
+
+def _reference_segment(rho, theta, a_theta, a_rad, b_theta, b_rad):
+    """Distance contact of the circle with segment AB, plain global Cartesian geometry."""
+    centre = np.array([rho * math.cos(theta), rho * math.sin(theta)])
+    a = a_rad * np.array([math.cos(a_theta), math.sin(a_theta)])
+    b = b_rad * np.array([math.cos(b_theta), math.sin(b_theta)])
+    t = float(np.clip((centre - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
+    v = centre - (a + t * (b - a))
+    dist = float(np.hypot(*v))
+    radial = np.array([math.cos(theta), math.sin(theta)])
+    tangential = np.array([-math.sin(theta), math.cos(theta)])
+    return R - dist, float(v @ radial) / dist, float(v @ tangential) / dist
+
+
+def _reference_contact(profile, theta, rho):
+    """Return the minimum-distance contact of physics.md A3 written out directly (slow)."""
+    centre, entry, exit_, wall_a, wall_b, depth, radius = profile.params[:7]
+    theta = centre + (theta - centre + math.pi) % (2 * math.pi) - math.pi
+    intact = rho + R - radius
+    candidates = []
+    if theta <= entry or theta >= exit_:
+        candidates.append((intact, -1.0, 0.0))
+    candidates.append(_reference_segment(rho, theta, entry, radius, wall_a, radius + depth))
+    candidates.append(_reference_segment(rho, theta, wall_b, radius + depth, exit_, radius))
+    if wall_a < theta < wall_b:
+        floor = np.interp(theta, profile.floor_theta, profile.floor_depth)
+        candidates.append((rho + R - radius - floor, -1.0, 0.0))
+    best = max(pen for pen, _, _ in candidates)
+    if best <= 0.0:
+        return best, -1.0, 0.0
+    direction = sum(pen * np.array([n_r, n_t]) for pen, n_r, n_t in candidates if pen > 0.0)
+    direction = direction / np.hypot(*direction)
+    return best, float(direction[0]), float(direction[1])
+
+
+@pytest.mark.parametrize('defect', [
+    OuterRaceDefect.from_mm(2.0, 0.3), OuterRaceDefect.from_mm(3.0, 0.3, angle_deg=-20.0),
+    OuterRaceDefect.from_mm(8.0, 1.0, entry_edge_angle_deg=20.0, exit_edge_angle_deg=40.0),
+    OuterRaceDefect.from_mm(10.0, 0.1, roughness_um=10.0, roughness_seed=3),
+    OuterRaceDefect.from_mm(5.0, 0.05, angle_deg=170.0, exit_edge_angle_deg=30.0)])
+def test_kernel_matches_the_direct_geometry_and_the_rotated_fast_path(defect):
+    # The kernel works in the element's frame with precomputed corners (and the fast path with
+    # a caller's cosine / sine): both must give the plain Cartesian geometry to round-off.
+    profile = defect_profile(BEARING, defect)
+    geom = kernel_geometry(profile.params, profile.floor_depth)
+    rng = np.random.default_rng(11)
+    half = 0.5 * defect.angle_rad(BEARING)
+    checked = 0
+    for _ in range(400):
+        theta = profile.params[0] + rng.uniform(-1.3, 1.3) * (half + 0.02)
+        rho = R_O - R + rng.uniform(-20e-6, defect.depth_m + 20e-6)
+        expected = _reference_contact(profile, theta, rho)
+        got = contact(profile, theta, rho)
+        rel = (theta - profile.params[0] + math.pi) % (2 * math.pi) - math.pi
+        fast = outer_contact_rotated(rel, math.cos(rel), math.sin(rel), rho, R, geom,
+                                     profile.floor_theta, profile.floor_depth)
+        for result in (got, fast[:3]):
+            assert result[0] == pytest.approx(expected[0], abs=1e-15)
+            if expected[0] > 1e-12:
+                assert result[1] == pytest.approx(expected[1], abs=1e-9)
+                assert result[2] == pytest.approx(expected[2], abs=1e-9)
+                checked += 1
+        # The fast path's extra value is the exit wall segment on its own.
+        wall = segment_contact(rho, R, theta, profile.params[4],
+                               profile.params[6] + profile.params[5], profile.params[2],
+                               profile.params[6])[0]
+        if abs(rel) < half + 2 * R / R_O:
+            assert fast[3] == pytest.approx(wall, abs=1e-15)
+    assert checked > 50

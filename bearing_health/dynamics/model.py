@@ -36,7 +36,8 @@ Numerics (A6, our choices):
 
 import math
 
-from bearing_health.defect import _segment_contact, outer_contact
+from bearing_health.defect import (G_CENTRE, G_COS, G_DEPTH, G_EXIT, G_RADIUS, G_SIN, G_WALL_B,
+                                   outer_contact_rotated, segment_contact)
 import numba
 import numpy as np
 
@@ -158,15 +159,21 @@ def _wrap(angle):
     return angle - TWO_PI * math.floor((angle + math.pi) / TWO_PI)
 
 
+SMALL_ANGLE_RAD = 1e-3
+
+
 @numba.njit(cache=True)
-def element_forces(theta, c, s, u, du, sx, sy, vsx, vsy, px, py, vpx, vpy, cfg, dparams,
+def element_forces(theta, c, s, u, du, sx, sy, vsx, vsy, px, py, vpx, vpy, cfg, geom,
                    floor_theta, floor_depth):
     """
     Contact forces and radial acceleration of one element with a radial DOF.
 
-    Returns ``(q_inner_n, q_outer_n, n_radial, n_tangential, penetration_m, accel_m_s2,
-    theta_outer_rad)``; ``(n_radial, n_tangential)`` is the direction of the outer force on the
-    element and ``theta_outer_rad`` the element's angle seen from the outer ring's centre.
+    ``(c, s)`` = (cos theta, sin theta); ``geom`` is the defect's
+    :func:`bearing_health.defect.kernel_geometry`. Returns ``(q_inner_n, q_outer_n, n_radial,
+    n_tangential, penetration_m, accel_m_s2, theta_outer_rad, exit_wall_penetration_m)``;
+    ``(n_radial, n_tangential)`` is the direction of the outer force on the element,
+    ``theta_outer_rad`` the element's angle seen from the outer ring's centre and the last value
+    the approach to the exit wall alone (NaN when the kernel was not needed).
     """
     omega = cfg[OMEGA_C]
     n = cfg[N_EXP]
@@ -184,11 +191,27 @@ def element_forces(theta, c, s, u, du, sx, sy, vsx, vsy, px, py, vpx, vpy, cfg, 
     p_t = -px * s + py * c
     radius = cfg[R_PITCH] + u
     rho = radius - p_r
-    theta_outer = theta - p_t / rho
+    shift = p_t / rho
+    theta_outer = theta - shift
     rel = _wrap(theta_outer - cfg[CENTRE])
+    wall_pen = np.nan
     if cfg[KZ_LO] <= rel <= cfg[KZ_HI]:
-        pen, n_r, n_t = outer_contact(theta_outer, rho, cfg[R_EL], dparams, floor_theta,
-                                      floor_depth)
+        # cos / sin of rel = theta - shift - centre by rotating (c, s): the shift is a ring
+        # displacement over the pitch radius (~1e-4 rad), where the series to shift^5 is exact
+        # to round-off.
+        if abs(shift) < SMALL_ANGLE_RAD:
+            sq = shift * shift
+            c_shift = 1.0 - sq * (0.5 - sq * (1.0 / 24.0))
+            s_shift = shift * (1.0 - sq * (1.0 / 6.0 - sq * (1.0 / 120.0)))
+        else:
+            c_shift = math.cos(shift)
+            s_shift = math.sin(shift)
+        c_o = c * c_shift + s * s_shift
+        s_o = s * c_shift - c * s_shift
+        c_rel = c_o * geom[G_COS] + s_o * geom[G_SIN]
+        s_rel = s_o * geom[G_COS] - c_o * geom[G_SIN]
+        pen, n_r, n_t, wall_pen = outer_contact_rotated(rel, c_rel, s_rel, rho, cfg[R_EL], geom,
+                                                        floor_theta, floor_depth)
     else:
         # Both corners out of the element's reach: the kernel's intact-arc answer, exactly.
         pen, n_r, n_t = rho + cfg[R_EL] - (cfg[R_PITCH] + cfg[R_EL]), -1.0, 0.0
@@ -202,11 +225,11 @@ def element_forces(theta, c, s, u, du, sx, sy, vsx, vsy, px, py, vpx, vpy, cfg, 
             q_out = 0.0
     m_b = cfg[M_B]
     accel = (q_in + q_out * n_r) / m_b + omega * omega * radius - cfg[GRAV] * s
-    return q_in, q_out, n_r, n_t, pen, accel, theta_outer
+    return q_in, q_out, n_r, n_t, pen, accel, theta_outer, wall_pen
 
 
 @numba.njit(cache=True)
-def element_equilibrium(theta, c, s, sx, sy, px, py, cfg, dparams, floor_theta, floor_depth):
+def element_equilibrium(theta, c, s, sx, sy, px, py, cfg, geom, floor_theta, floor_depth):
     """
     Radial position u (m) where a static element balances (bisection; forces are monotone in u).
 
@@ -220,8 +243,8 @@ def element_equilibrium(theta, c, s, sx, sy, px, py, cfg, dparams, floor_theta, 
     mid = 0.5 * (lo + hi)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        q_in, q_out, n_r, n_t, pen, acc, th_o = element_forces(
-            theta, c, s, mid, 0.0, sx, sy, 0.0, 0.0, px, py, 0.0, 0.0, cfg, dparams,
+        q_in, q_out, n_r, n_t, pen, acc, th_o, wall_pen = element_forces(
+            theta, c, s, mid, 0.0, sx, sy, 0.0, 0.0, px, py, 0.0, 0.0, cfg, geom,
             floor_theta, floor_depth)
         # Remove the velocity-dependent parts (rolling over a corner adds an approach rate).
         if pen > 0.0:
@@ -328,10 +351,30 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
     # Mass matrix: the quasi-static element moves with u' = w s_r' + (1 - w) p_r' when loaded
     # (w = inner share of the series compliance split) and with the outer ring when not, so its
     # radial inertia m_b adds A = m_b a a^T along e_r (a = (w, 1 - w) resp. (0, 1)) to the rings.
-    # A is grams against kilograms: M^-1 = D^-1 - D^-1 A D^-1 to first order.
-    for k in range(16):
-        lin[N_LIN + k] = 0.0
+    # A is grams against kilograms: M^-1 = D^-1 - D^-1 A D^-1 to first order. Accumulated as
+    # sum m_b e_r e_r^T over the loaded elements (l..) and over all of them (t..).
     m_b = cfg[M_B]
+    damp = 0.5 * cfg[C_CONT]
+    lcc = 0.0
+    lcs = 0.0
+    lss = 0.0
+    tcc = 0.0
+    tcs = 0.0
+    tss = 0.0
+    g0x = 0.0
+    g0y = 0.0
+    jxx = 0.0
+    jxy = 0.0
+    jyy = 0.0
+    cx = 0.0
+    cy = 0.0
+    dgx = 0.0
+    dgy = 0.0
+    dxx = 0.0
+    dxy = 0.0
+    dyy = 0.0
+    grx = 0.0
+    gry = 0.0
     for j in range(elf.shape[0]):
         if eli[j, DYN] == 1:
             continue
@@ -339,47 +382,73 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
         c = math.cos(theta)
         s = math.sin(theta)
         q_in, q_out, tangent = massless_force(c, s, ex, ey, cfg)
-        a_s = cfg[W_SPLIT] if q_in > 0.0 else 0.0
-        a_p = 1.0 - a_s
-        for r in range(2):
-            d_r = c if r == 0 else s
-            for col in range(2):
-                dd = m_b * d_r * (c if col == 0 else s)
-                lin[N_LIN + 4 * r + col] += dd * a_s * a_s
-                lin[N_LIN + 4 * r + 2 + col] += dd * a_s * a_p
-                lin[N_LIN + 4 * (2 + r) + col] += dd * a_s * a_p
-                lin[N_LIN + 4 * (2 + r) + 2 + col] += dd * a_p * a_p
+        cc = c * c
+        cs = c * s
+        ss = s * s
+        tcc += cc
+        tcs += cs
+        tss += ss
         qi_rec[j] = q_in
         qo_rec[j] = q_out
         if q_in > 0.0:
+            lcc += cc
+            lcs += cs
+            lss += ss
             # Contact damping of the two contacts in series (c / 2) on d(delta)/dt =
             # (s' - p') . e_r + omega e . e_t, as in the integrated elements.
-            damp = 0.5 * cfg[C_CONT]
-            lin[11] += damp * c * c
-            lin[12] += damp * c * s
-            lin[13] += damp * s * s
-            roll = damp * omega * (-ex * s + ey * c)
-            lin[14] += roll * c
-            lin[15] += roll * s
-        lin[0] += q_in * c
-        lin[1] += q_in * s
-        lin[4] += tangent * c * c
-        lin[5] += tangent * c * s
-        lin[6] += tangent * s * s
-        lin[7] += (q_out - q_in) * c
-        lin[8] += (q_out - q_in) * s
+            dxx += cc
+            dxy += cs
+            dyy += ss
+            roll = omega * (-ex * s + ey * c)
+            grx += roll * c
+            gry += roll * s
+        g0x += q_in * c
+        g0y += q_in * s
+        jxx += tangent * cc
+        jxy += tangent * cs
+        jyy += tangent * ss
+        cx += (q_out - q_in) * c
+        cy += (q_out - q_in) * s
         # d/dt of q e_r as the cage turns: (dq/dtheta e_r + q e_t) omega.
         dq = tangent * (-ex * s + ey * c)
-        lin[9] += omega * (dq * c - q_in * s)
-        lin[10] += omega * (dq * s + q_in * c)
-    for r in range(4):
-        inv_r = cfg[INV_MS] if r < 2 else cfg[INV_MP]
-        for col in range(4):
-            inv_c = cfg[INV_MS] if col < 2 else cfg[INV_MP]
-            value = -lin[N_LIN + 4 * r + col] * inv_r * inv_c
-            if r == col:
-                value += inv_r
-            lin[N_LIN + 4 * r + col] = value
+        dgx += omega * (dq * c - q_in * s)
+        dgy += omega * (dq * s + q_in * c)
+    lin[0] = g0x
+    lin[1] = g0y
+    lin[4] = jxx
+    lin[5] = jxy
+    lin[6] = jyy
+    lin[7] = cx
+    lin[8] = cy
+    lin[9] = dgx
+    lin[10] = dgy
+    lin[11] = damp * dxx
+    lin[12] = damp * dxy
+    lin[13] = damp * dyy
+    lin[14] = damp * grx
+    lin[15] = damp * gry
+    w = cfg[W_SPLIT]
+    ws = m_b * w * w
+    wp = m_b * w * (1.0 - w)
+    pp = m_b * (1.0 - w) * (1.0 - w)
+    inv_s = cfg[INV_MS]
+    inv_p = cfg[INV_MP]
+    # Blocks of A: shaft-shaft w^2 L, shaft-pedestal w (1 - w) L, pedestal-pedestal
+    # (1 - w)^2 L + (T - L) (the unloaded elements ride on the outer ring).
+    for r in range(2):
+        for col in range(2):
+            if r == 0:
+                lsum = lcc if col == 0 else lcs
+                tsum = tcc if col == 0 else tcs
+            else:
+                lsum = lcs if col == 0 else lss
+                tsum = tcs if col == 0 else tss
+            diag = 1.0 if r == col else 0.0
+            lin[N_LIN + 4 * r + col] = diag * inv_s - ws * lsum * inv_s * inv_s
+            lin[N_LIN + 4 * r + 2 + col] = -wp * lsum * inv_s * inv_p
+            lin[N_LIN + 4 * (2 + r) + col] = -wp * lsum * inv_p * inv_s
+            lin[N_LIN + 4 * (2 + r) + 2 + col] = (diag * inv_p - (pp * lsum + m_b * (tsum - lsum))
+                                                  * inv_p * inv_p)
 
 
 @numba.njit(cache=True)
@@ -396,13 +465,13 @@ def _store_element(j, theta, q_in, q_out, n_r, n_t, acc, elf):
 
 
 @numba.njit(cache=True)
-def _switch_in(j, theta, y, u, du, elf, cfg, dparams, floor_theta, floor_depth):
+def _switch_in(j, theta, y, u, du, elf, cfg, geom, floor_theta, floor_depth):
     """Start integrating element j at its static equilibrium, moving with the rings."""
     c = math.cos(theta)
     s = math.sin(theta)
     omega = cfg[OMEGA_C]
     uj, q_in, q_out = element_equilibrium(theta, c, s, y[XS], y[YS], y[XP], y[YP], cfg,
-                                          dparams, floor_theta, floor_depth)
+                                          geom, floor_theta, floor_depth)
     # d/dt (s . e_r) and d/dt (p . e_r) in the rotating element direction.
     ds = y[5] * c + y[6] * s + omega * (-y[XS] * s + y[YS] * c)
     dp = y[7] * c + y[8] * s + omega * (-y[XP] * s + y[YP] * c)
@@ -415,8 +484,8 @@ def _switch_in(j, theta, y, u, du, elf, cfg, dparams, floor_theta, floor_depth):
         duj = dp
     u[j] = uj
     du[j] = duj
-    q_in, q_out, n_r, n_t, pen, acc, th_o = element_forces(
-        theta, c, s, uj, duj, y[XS], y[YS], y[5], y[6], y[XP], y[YP], y[7], y[8], cfg, dparams,
+    q_in, q_out, n_r, n_t, pen, acc, th_o, wall_pen = element_forces(
+        theta, c, s, uj, duj, y[XS], y[YS], y[5], y[6], y[XP], y[YP], y[7], y[8], cfg, geom,
         floor_theta, floor_depth)
     _store_element(j, theta, q_in, q_out, n_r, n_t, acc, elf)
     elf[j, PREV_PEN] = pen
@@ -425,8 +494,13 @@ def _switch_in(j, theta, y, u, du, elf, cfg, dparams, floor_theta, floor_depth):
 
 
 @numba.njit(cache=True)
-def _track(j, rel, t_prev, h, theta, pen, n_t, q_out, elf, eli, cfg, rho, dparams):
-    """Ground-truth bookkeeping of one element's pass over the defect (one sub-step)."""
+def _track(j, rel, t_prev, h, theta, pen, wall_pen, q_out, elf, eli, cfg, rho, geom):
+    """
+    Ground-truth bookkeeping of one element's pass over the defect (one sub-step).
+
+    ``wall_pen`` is the kernel's approach to the exit wall alone (NaN: not computed, then it is
+    computed here from ``rho``).
+    """
     state = eli[j, PSTATE]
     entry_rel = cfg[ENTRY_REL]
     if state == 1 and rel >= entry_rel and elf[j, PREV_REL] < entry_rel:
@@ -445,10 +519,11 @@ def _track(j, rel, t_prev, h, theta, pen, n_t, q_out, elf, eli, cfg, rho, dparam
         # First contact with the exit wall / corner: the kernel's own segment distance to the
         # exit wall (foot to corner), so that it is seen even while the element still rests on
         # the entry corner (a defect shorter than the contact footprint).
-        centre = cfg[CENTRE]
-        wall_pen, wn_r, wn_t = _segment_contact(
-            rho, cfg[R_EL], centre + rel, centre + _wrap(dparams[4] - centre),
-            dparams[6] + dparams[5], centre + _wrap(dparams[2] - centre), dparams[6])
+        if math.isnan(wall_pen):
+            centre = geom[G_CENTRE]
+            wall_pen = segment_contact(
+                rho, cfg[R_EL], centre + rel, centre + geom[G_WALL_B],
+                geom[G_RADIUS] + geom[G_DEPTH], centre + geom[G_EXIT], geom[G_RADIUS])[0]
         if wall_pen > 0.0 and rel > entry_rel:
             frac = 1.0
             if elf[j, PREV_NT] < 0.0:
@@ -483,7 +558,7 @@ def _finish_pass(j, elf, events, n_events):
 
 
 @numba.njit(cache=True)
-def _update_elements(t, y, u, du, phi, elf, eli, cfg, dparams, floor_theta, floor_depth,
+def _update_elements(t, y, u, du, phi, elf, eli, cfg, geom, floor_theta, floor_depth,
                      jitter, jitter_row0, events, n_events):
     """Angles, slip redraws, window entry/exit and mode switches at the start of a step."""
     any_dyn = False
@@ -512,7 +587,7 @@ def _update_elements(t, y, u, du, phi, elf, eli, cfg, dparams, floor_theta, floo
             eli[j, INWIN] = inwin
         want = 1 if (inwin == 1 or cfg[QS_ON] == 0.0) else 0
         if want == 1 and eli[j, DYN] == 0:
-            _switch_in(j, theta, y, u, du, elf, cfg, dparams, floor_theta, floor_depth)
+            _switch_in(j, theta, y, u, du, elf, cfg, geom, floor_theta, floor_depth)
             elf[j, PREV_REL] = rel
         eli[j, DYN] = want
         if want == 1:
@@ -529,7 +604,7 @@ def _add_force(nodes, q_in, q_out, n_r, n_t, c, s, weight):
 
 
 @numba.njit(cache=True)
-def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jitter,
+def advance(y, u, du, aux, elf, eli, cfg, geom, floor_theta, floor_depth, jitter,
             jitter_row0, n_samples, n_macro, n_sub, out_signal, record, out_qi, out_qo,
             out_e, events):
     """
@@ -547,6 +622,11 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
     mid_b = (n_sub + 1) // 2
     w_mid = 1.0 if mid_a == mid_b else 0.5
     dt_sample = big_h * n_macro
+    rot_c = np.empty(n_sub + 1)
+    rot_s = np.empty(n_sub + 1)
+    for q in range(n_sub + 1):
+        rot_c[q] = math.cos(omega * q * h)
+        rot_s[q] = math.sin(omega * q * h)
     lin = np.zeros(LIN_SIZE)
     node0 = np.zeros(4)
     node_mid = np.zeros(4)
@@ -564,7 +644,7 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
     phi = aux[1]
     for i in range(n_samples):
         # Once per output sample: angles, slip, window switches, massless linearisation.
-        any_dyn, n_events = _update_elements(t, y, u, du, phi, elf, eli, cfg, dparams,
+        any_dyn, n_events = _update_elements(t, y, u, du, phi, elf, eli, cfg, geom,
                                              floor_theta, floor_depth, jitter, jitter_row0,
                                              events, n_events)
         _linearise(y, elf, eli, cfg, 0.5 * omega * dt_sample, lin, qi_rec, qo_rec)
@@ -614,6 +694,8 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
                     n_t = 0.0
                     c = 1.0
                     s = 0.0
+                    c0 = math.cos(theta0)
+                    s0 = math.sin(theta0)
                     for q in range(1, n_sub + 1):
                         # Velocity Verlet against the Taylor-predicted ring motion.
                         tau = q * h
@@ -621,26 +703,29 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
                         uj += h * half_v
                         v_pred = half_v + 0.5 * h * aj
                         theta = theta0 + omega * tau
-                        c = math.cos(theta)
-                        s = math.sin(theta)
+                        # cos / sin of theta0 + omega tau by rotation (one trig pair per step).
+                        c = c0 * rot_c[q] - s0 * rot_s[q]
+                        s = s0 * rot_c[q] + c0 * rot_s[q]
                         half_tau2 = 0.5 * tau * tau
-                        q_in, q_out, n_r, n_t, pen, acc, th_o = element_forces(
+                        q_in, q_out, n_r, n_t, pen, acc, th_o, wall_pen = element_forces(
                             theta, c, s, uj, v_pred,
                             y[XS] + y[5] * tau + k1[5] * half_tau2,
                             y[YS] + y[6] * tau + k1[6] * half_tau2,
                             y[5] + k1[5] * tau, y[6] + k1[6] * tau,
                             y[XP] + y[7] * tau + k1[7] * half_tau2,
                             y[YP] + y[8] * tau + k1[8] * half_tau2,
-                            y[7] + k1[7] * tau, y[8] + k1[8] * tau, cfg, dparams,
+                            y[7] + k1[7] * tau, y[8] + k1[8] * tau, cfg, geom,
                             floor_theta, floor_depth)
                         duj = half_v + 0.5 * h * acc
                         aj = acc
                         if eli[j, PSTATE] > 0:
-                            rho = cfg[R_PITCH] + uj - (
-                                (y[XP] + y[7] * tau + k1[7] * half_tau2) * c
-                                + (y[YP] + y[8] * tau + k1[8] * half_tau2) * s)
+                            rho = 0.0
+                            if math.isnan(wall_pen):
+                                rho = cfg[R_PITCH] + uj - (
+                                    (y[XP] + y[7] * tau + k1[7] * half_tau2) * c
+                                    + (y[YP] + y[8] * tau + k1[8] * half_tau2) * s)
                             _track(j, _wrap(th_o - cfg[CENTRE]), t_step + tau - h, h, th_o, pen,
-                                   n_t, q_out, elf, eli, cfg, rho, dparams)
+                                   wall_pen, q_out, elf, eli, cfg, rho, geom)
                         if q == mid_a or q == mid_b:
                             _add_force(node_mid, q_in, q_out, n_r, n_t, c, s, w_mid)
                     _add_force(node_end, q_in, q_out, n_r, n_t, c, s, 1.0)
@@ -692,7 +777,7 @@ def advance(y, u, du, aux, elf, eli, cfg, dparams, floor_theta, floor_depth, jit
 
 
 @numba.njit(cache=True)
-def full_rhs(t, state, cfg, dparams, floor_theta, floor_depth, offsets, k0, jitter, phi0):
+def full_rhs(t, state, cfg, geom, floor_theta, floor_depth, offsets, k0, jitter, phi0):
     """
     Right-hand side of the full model (every element integrated) for a generic ODE solver.
 
@@ -717,9 +802,9 @@ def full_rhs(t, state, cfg, dparams, floor_theta, floor_depth, offsets, k0, jitt
         s = math.sin(theta)
         uj = state[N_RING + j]
         duj = state[N_RING + z + j]
-        q_in, q_out, n_r, n_t, pen, acc, th_o = element_forces(
+        q_in, q_out, n_r, n_t, pen, acc, th_o, wall_pen = element_forces(
             theta, c, s, uj, duj, y[XS], y[YS], y[5], y[6], y[XP], y[YP], y[7], y[8], cfg,
-            dparams, floor_theta, floor_depth)
+            geom, floor_theta, floor_depth)
         _add_force(nodes, q_in, q_out, n_r, n_t, c, s, 1.0)
         out[N_RING + j] = duj
         out[N_RING + z + j] = acc

@@ -12,7 +12,7 @@ import math
 
 from bearing_health.bearing import cage_speed_rad_s
 from bearing_health.contact import contact_stiffness
-from bearing_health.defect import defect_profile, LOAD_ZONE_ANGLE_RAD
+from bearing_health.defect import defect_profile, kernel_geometry, LOAD_ZONE_ANGLE_RAD
 from bearing_health.dynamics import model as mdl
 from bearing_health.dynamics.params import SimulationParams
 from bearing_health.errors import ParameterError, SimulationError
@@ -157,7 +157,8 @@ class Simulator:
             win_lo = win_hi = reach = 0.0
             centre = LOAD_ZONE_ANGLE_RAD
             depth = 0.0
-        self._profile = (np.ascontiguousarray(profile.params, dtype=np.float64),
+        # The kernel's precomputed geometry (corner points), the floor samples and depths.
+        self._profile = (kernel_geometry(profile.params, profile.floor_depth),
                          np.ascontiguousarray(profile.floor_theta, dtype=np.float64),
                          np.ascontiguousarray(profile.floor_depth, dtype=np.float64))
         cfg = np.zeros(mdl.N_CFG)
@@ -245,7 +246,7 @@ class Simulator:
                 uj, q_in, q_out, = mdl.element_equilibrium(
                     theta, c, sn, s[0], s[1], p[0], p[1], cfg, params, floor_theta,
                     floor_depth)
-                q_in, q_out, n_r, n_t, pen, acc, _ = mdl.element_forces(
+                q_in, q_out, n_r, n_t, pen, acc, _, _ = mdl.element_forces(
                     theta, c, sn, uj, 0.0, s[0], s[1], 0.0, 0.0, p[0], p[1], 0.0, 0.0, cfg,
                     params, floor_theta, floor_depth)
                 if pen > 0.0:
