@@ -43,6 +43,7 @@ import numpy as np
 from scipy import signal as sps
 
 LOW_BAND_EDGE_HZ = 60.0
+N_BLOCKS = 5
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,9 @@ class AliasingOptions:
         Linear-prediction orders of the joint segment fits (the median over them is used).
     min_cycles : float
         Shortest gap / rest window, in periods of the mode, for the frequency ratio.
+    max_cycles : float
+        Longest part of each window used, in periods of the rest-state mode (the ringing
+        decays into the noise after that).
     min_passes : int
         Fewest usable passes.
     defect_angle_rad : float or None
@@ -69,8 +73,10 @@ class AliasingOptions:
     defect_depth_m : float
         Spall depth used in the quasi-static predictions, metres (deep: unloaded elements).
     model_spread : float
-        Model uncertainty of the predicted log frequency ratio, as a fraction of the gap
-        between the two hypotheses' predictions (transfer-function effects on the mode).
+        Model uncertainty of each hypothesis's predicted log frequency ratio, as a fraction of
+        it (the structure around the bearing scales the frequency shift by an unknown factor).
+    ratio_sd_floor : float
+        Smallest measurement spread of the log frequency ratio assumed.
     impact_band_hz : (float, float) or None
         Band of the impact envelope; None: the upper part of the spectrum (fs/8 .. 0.45 fs).
     burst_threshold : float
@@ -82,16 +88,18 @@ class AliasingOptions:
     """
 
     mode_band_hz: tuple = (150.0, 5000.0)
-    ar_orders: tuple = (4, 6, 8)
-    min_cycles: float = 1.2
+    ar_orders: tuple = (4, 5, 6, 8, 10)
+    min_cycles: float = 2.5
+    max_cycles: float = 8.0
     min_passes: int = 8
     defect_angle_rad: float = None
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3
-    model_spread: float = 0.25
+    model_spread: float = 0.15
+    ratio_sd_floor: float = 0.02
     impact_band_hz: tuple = None
-    burst_threshold: float = 4.0
-    min_confidence: float = 0.7
+    burst_threshold: float = 2.5
+    min_confidence: float = 0.75
 
     def __post_init__(self):
         lo, hi = (float(v) for v in self.mode_band_hz)
@@ -100,6 +108,7 @@ class AliasingOptions:
         if not self.ar_orders or any(int(p) != p or not 2 <= p <= 40 for p in self.ar_orders):
             raise ParameterError('ar_orders', self.ar_orders, 'must be whole numbers in 2..40')
         require_range('min_cycles', self.min_cycles, 0.2, 20.0)
+        require_range('max_cycles', self.max_cycles, self.min_cycles, 1000.0)
         require_range('min_passes', self.min_passes, 3, 10000)
         if self.defect_angle_rad is not None:
             require_range('defect_angle_rad', self.defect_angle_rad, 0.0, math.pi,
@@ -107,6 +116,7 @@ class AliasingOptions:
         require_range('defect_centre_angle_rad', self.defect_centre_angle_rad, -math.pi, math.pi)
         require_range('defect_depth_m', self.defect_depth_m, 0.0, 0.05, low_inclusive=False)
         require_range('model_spread', self.model_spread, 0.0, 2.0)
+        require_range('ratio_sd_floor', self.ratio_sd_floor, 0.001, 1.0)
         if self.impact_band_hz is not None:
             require_range('impact_band_hz[0]', self.impact_band_hz[0], 0.0, 1e7)
             require_range('impact_band_hz[1]', self.impact_band_hz[1], self.impact_band_hz[0],
@@ -302,32 +312,73 @@ def _dominant(modes, f_lo, f_hi, max_damping=0.4):
     return max(ok, key=lambda m: m[2]) if ok else None
 
 
-def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
-    """Return (ratio, f_rest_hz, f_gap_hz, per-estimate ratios) or None."""
+def _truncate(windows, length_s):
+    return [(a, min(b, a + length_s)) for a, b in windows]
+
+
+def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, orders):
     band_lo = options.mode_band_hz[0]
     band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
-    ratios, rest_f, gap_f = [], [], []
-    for order in options.ar_orders:
+    out = []
+    for order in orders:
         rest = _dominant(_segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz,
                                         order), band_lo, band_hi)
         if rest is None:
             continue
         gap = _dominant(_segment_modes(_segments(y, fs_hz, gap_windows, order), fs_hz, order),
                         ratio_floor * rest[0], 1.02 * rest[0])
-        if gap is None:
-            continue
-        ratios.append(gap[0] / rest[0])
-        rest_f.append(rest[0])
-        gap_f.append(gap[0])
-    if not ratios:
+        if gap is not None:
+            out.append((gap[0] / rest[0], rest[0], gap[0]))
+    return out
+
+
+def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
+    """
+    Return (ratio, f_rest_hz, f_gap_hz, per-order ratios, per-block ratios) or None.
+
+    The ratio is the median over the linear-prediction orders; the blocks (fifths of the
+    passes) give the statistical scatter.
+    """
+    band_lo = options.mode_band_hz[0]
+    band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
+    first = []
+    for order in options.ar_orders:
+        rest = _dominant(_segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz,
+                                        order), band_lo, band_hi)
+        if rest is not None:
+            first.append(rest[0])
+    if not first:
         return None
-    return float(np.median(ratios)), float(np.median(rest_f)), float(np.median(gap_f)), ratios
+    # The free response decays (a few % damping): keep the first ``max_cycles`` periods of
+    # each window, where the ringing stands above the noise, in both states alike.
+    length_s = options.max_cycles / float(np.median(first))
+    gap_windows = _truncate(gap_windows, length_s / max(ratio_floor, 0.5))
+    rest_windows = _truncate(rest_windows, length_s)
+    found = _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor,
+                        options.ar_orders)
+    if len(found) < min(2, len(options.ar_orders)):
+        return None
+    ratios = [f[0] for f in found]
+    blocks = []
+    n = len(gap_windows)
+    for k in range(N_BLOCKS):
+        part = slice(k * n // N_BLOCKS, (k + 1) * n // N_BLOCKS)
+        got = _ratio_once(y, fs_hz, gap_windows[part], rest_windows[part], options,
+                          ratio_floor, options.ar_orders)
+        if got:
+            blocks.append(float(np.median([g[0] for g in got])))
+    return (float(np.median(ratios)), float(np.median([f[1] for f in found])),
+            float(np.median([f[2] for f in found])), ratios, blocks)
 
 
 # --- feature 2: a burst while no element should be in a short spall ------------------------
 
-def _rest_burst(x, fs_hz, rows, band_hz, guard_s):
-    """Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window."""
+def _rest_burst(x, fs_hz, rows, band_hz, guard_s, threshold):
+    """
+    Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window.
+
+    Returns ``(ratio, threshold_used)`` or None when the window is too short.
+    """
     env = squared_envelope(x, fs_hz, band_hz)
     rest = rows[:, 2] - rows[:, 1]
     length = float(np.median(rest))
@@ -339,27 +390,29 @@ def _rest_burst(x, fs_hz, rows, band_hz, guard_s):
     if idx.size < 3:
         return None
     avg = env[idx[:, None] + np.arange(n)[None, :]].mean(axis=0)
-    smooth = max(1, int(1e-4 * fs_hz))
+    smooth = max(1, int(2.5e-4 * fs_hz))
     avg = np.convolve(avg, np.ones(smooth) / smooth, mode='same')
-    floor = float(np.median(avg[n // 2:])) + 1e-300
-    # Skip the exit burst (the strike and its rebounds) until the average has decayed to twice
-    # the floor, and keep clear of the next entry (slip of the next element).
-    start = int(np.argmax(avg[:max(2, n // 3)]))
-    while start < n and avg[start] > 2.0 * floor:
-        start += 1
-    start += int(guard_s * fs_hz)
-    stop = n - int(guard_s * fs_hz) - int(0.1 * n)
+    # Skip the exit burst (the strike and its rebounds) past its peak, and keep clear of the
+    # next entry (slip of the next element).
+    start = int(np.argmax(avg[:max(2, n // 3)])) + smooth + int(guard_s * fs_hz)
+    stop = n - int(guard_s * fs_hz) - int(0.1 * n) - smooth
     if stop - start < 8:
         return None
     window = avg[start:stop]
+    # A burst is a rise above everything before it in the window: the ring-down of the exit
+    # only decays, so the ratio to the running minimum is about 1 without a new event.
+    rise = float(np.max(window / np.minimum.accumulate(window + 1e-300)))
     floor = float(np.median(window)) + 1e-300
-    return float(window.max() / floor)
+    # Noise-adaptive threshold: the averaged envelope of noise scatters by its robust relative
+    # spread; a burst must stand well clear of it as well as above the fixed ratio.
+    spread = 1.4826 * float(np.median(np.abs(window - floor))) / floor
+    return rise, max(threshold, 1.0 + 8.0 * spread)
 
 
 # --- the decision ---------------------------------------------------------------------------
 
-def _phi(z):
-    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+def _logistic(log_odds):
+    return 1.0 / (1.0 + math.exp(-max(min(log_odds, 50.0), -50.0)))
 
 
 def _options(options):
@@ -454,9 +507,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
 
     # Feature 2: burst in the rest window (one-sided evidence for "beyond").
     guard_s = max(2e-4, half_width / omega_c)
-    burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s)
-    evidence['rest_burst_ratio'] = float('nan') if burst is None else burst
-    evidence['rest_burst_threshold'] = opt.burst_threshold
+    burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s, opt.burst_threshold)
+    evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]
+    evidence['rest_burst_threshold'] = opt.burst_threshold if burst is None else burst[1]
 
     # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
     y, fd = _low_band(x, fs_hz, opt.mode_band_hz)
@@ -472,7 +525,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     if measured is None:
         freq_note = 'no shaft-mode resonance found in the low band'
     else:
-        ratio, f_rest, f_gap, all_ratios = measured
+        ratio, f_rest, f_gap, all_ratios, blocks = measured
         evidence['freq_ratio_measured'] = ratio
         evidence['mode_rest_hz'] = f_rest
         evidence['mode_gap_hz'] = f_gap
@@ -480,12 +533,29 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         cycles_rest = rest_len * f_rest
         evidence['gap_window_cycles'] = cycles_gap
         evidence['rest_window_cycles'] = cycles_rest
-        # Spread: the orders' scatter (rounded up to 2 % of the ratio) plus the model spread.
         lr_s, lr_l, lr_m = math.log(r_short), math.log(r_long), math.log(ratio)
         sep = lr_s - lr_l
-        meas_sd = max(float(np.std(np.log(all_ratios))), 0.02)
-        sd = math.hypot(meas_sd, opt.model_spread * abs(sep))
-        evidence['freq_ratio_log_sd'] = sd
+        # Scatter: over the orders, and of the pass blocks (robust: a block can pick a wrong
+        # pole; the whole set has the block scatter / sqrt(blocks)); never below
+        # ``ratio_sd_floor`` (log units).
+        if len(blocks) >= 3:
+            log_b = np.log(blocks)
+            block_sd = 1.4826 * float(np.median(np.abs(log_b - np.median(log_b))))
+        else:
+            block_sd = 0.2
+        log_o = np.log(all_ratios)
+        order_sd = 1.4826 * float(np.median(np.abs(log_o - np.median(log_o))))
+        meas_sd = max(order_sd,
+                      block_sd / math.sqrt(max(len(blocks), 1)), opt.ratio_sd_floor)
+        # Model spread: the housing / shaft structure compresses or stretches the frequency
+        # shift of the bearing stiffness change by an unknown factor near 1, so each
+        # hypothesis's log ratio is uncertain in proportion to its size.
+        sd_s = math.hypot(meas_sd, opt.model_spread * abs(lr_s))
+        sd_l = math.hypot(meas_sd, opt.model_spread * abs(lr_l))
+        evidence['freq_ratio_log_sd_measured'] = meas_sd
+        evidence['freq_ratio_log_sd_short'] = sd_s
+        evidence['freq_ratio_log_sd_long'] = sd_l
+        sd = max(sd_s, sd_l)
         if min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
@@ -493,25 +563,31 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             freq_note = 'the two hypotheses predict the same frequency ratio'
         elif lr_m > lr_s + 3.0 * sd + 0.05:
             freq_note = f'no stiffness modulation seen (ratio {ratio:.3f})'
+        elif lr_m < lr_l - 3.0 * sd - 0.05:
+            freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '
+                         f'spacings, or a spurious mode)')
         else:
-            freq_score = (lr_m - 0.5 * (lr_s + lr_l)) / sd   # > 0: short, < 0: long
-            evidence['freq_score'] = freq_score
+            # Log-likelihood ratio of the two hypotheses (equal Gaussian spread; > 0: short).
+            freq_score = (0.5 * ((lr_m - lr_l) / sd_l) ** 2 - 0.5 * ((lr_m - lr_s) / sd_s) ** 2
+                          + math.log(sd_l / sd_s))
+            evidence['freq_log_likelihood_ratio_short'] = freq_score
 
-    burst_fires = burst is not None and burst >= opt.burst_threshold
+    burst_fires = burst is not None and burst[0] >= burst[1]
     if burst_fires:
         # Strength grows with the ratio above the threshold; agreement of the ratio adds.
-        conf = 1.0 - 0.5 * opt.burst_threshold / burst
+        log_odds = 2.0 * math.log(burst[0] / burst[1]) + 1.0
         if freq_score is not None:
-            conf = 1.0 - (1.0 - conf) * (1.0 - _phi(-freq_score)) / 0.5
-            conf = min(max(conf, 0.0), 0.999)
+            log_odds -= freq_score
+        conf = _logistic(log_odds)
         if conf >= opt.min_confidence:
             return AliasingDecision(True, conf, evidence,
-                                    f'burst in the rest window ({burst:.1f} x floor): an element '
-                                    f'is in the spall while a shorter one would be empty')
+                                    f'burst in the rest window ({burst[0]:.1f} x floor, threshold '
+                                    f'{burst[1]:.1f}): an element is in the spall while a '
+                                    f'shorter one would be empty')
     if freq_score is None:
         return AliasingDecision(None, 0.5, evidence, f'undetermined: {freq_note}')
     beyond = freq_score < 0.0
-    conf = _phi(abs(freq_score))
+    conf = _logistic(abs(freq_score))
     text = (f'shaft-mode frequency ratio {evidence["freq_ratio_measured"]:.3f} vs predicted '
             f'{r_short:.3f} (shorter) / {r_long:.3f} (longer than one spacing)')
     if conf < opt.min_confidence:
