@@ -8,8 +8,9 @@ Corrected (physics.md A3, C2, reconstruction of Moazen-ahmadi's path / load meth
 element centre moves on a circle of radius rho = dm/2. It is de-stressed after pivoting over
 the entry corner by Delta_en = sqrt((2 r h_en - h_en^2) / (rho R_o)), h_en being the radial
 approach of the loaded element (inner + outer Hertz deflection + clearance share, from the
-quasi-static solution at the running load). It then flies under centrifugal force and gravity,
-h(s) = h_en + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c dm / 2), or is pushed out by the
+quasi-static solution at the running load). It then flies under centrifugal force and gravity
+with the radial speed its pivot path h = Delta^-1(phi) had on leaving the corner,
+h(s) = h_en + h' s + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c dm / 2), or is pushed out by the
 descending inner ring, h >= h_en + Delta_ir, whichever is further; and strikes the exit corner
 when the remaining angle is Delta_ex = sqrt((2 r h - h^2) / (rho R_o)), before its centre
 reaches the edge. The defect angle is theta_d = Delta theta + phi_marker + Delta_ex, where
@@ -30,6 +31,7 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.81
 ENTRY_MARKERS = ('completion', 'onset')
+PIVOT_VELOCITY_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,11 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     else:
         h_ring = h_en + max(drop, 0.0)
     tau = max(t_strike - t_pivot, 0.0)
-    h_free = h_en + 0.5 * accel * tau * tau
+    # Leaving the corner the centre keeps the radial speed of its pivot path h = Delta^-1(phi)
+    # (dh/dt = omega_c Delta rho R_o / (r - h) at phi = Delta_en), then flies (A3).
+    v_pivot = omega_c * pivot * rho * bearing.outer_race_radius_m / max(
+        bearing.element_radius_m - h_en, 1e-9)
+    h_free = h_en + v_pivot * tau + 0.5 * accel * tau * tau
     h = max(h_free, h_ring)
     # While the element is still within the pivot it rests on the entry corner, so its centre
     # cannot sit deeper than the corner allows at the angle it has run since the de-stress

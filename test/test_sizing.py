@@ -68,7 +68,9 @@ def test_extra_spacing_adds_one_spacing_plus_a_larger_shortfall(bearing):
     assert long_ - short >= spacing_m
     capped, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1,
                                         depth_m=0.1e-3)
-    assert short + spacing_m < capped < long_
+    short_capped, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, depth_m=0.1e-3)
+    # The floor caps the drop: the long reading's shortfall cannot exceed the floor's.
+    assert short_capped + spacing_m <= capped + 1e-12 and capped < long_
 
 
 def test_estimate_size_uncertainty_shrinks_with_passes(bearing):
