@@ -18,7 +18,7 @@ Model (physics.md A1 "with ball DOFs", A2-A4; Sawalhi & Randall 2008 for the 5-D
 Numerics (A6, our choices):
 
 * rings and resonator: classical RK4 at a macro step H (a whole fraction of the output sample
-  interval; omega_max H <= 0.35 for the highest structural mode, the pedestal-resonator mode);
+  interval; omega_max H <= 0.55 for the highest structural mode, the pedestal-resonator mode);
 * elements away from the defect are quasi-static: their force is the series contact
   K_s <delta>^n (K_s of physics.md A2, minus the centrifugal/gravity share w F, w =
   K_i^(1/n) / (K_i^(1/n) + K_o^(1/n))) plus the series contact damping (c / 2) d(delta)/dt, and
@@ -28,7 +28,7 @@ Numerics (A6, our choices):
   deflections);
 * elements near the defect (a window from just before the entry corner to a few damping times
   after the exit) integrate their radial DOF with velocity Verlet sub-steps h = H / n_sub
-  (omega_element h <= 0.3), against the ring motion predicted by a second-order Taylor expansion
+  (omega_element h <= 0.45), against the ring motion predicted by a second-order Taylor expansion
   over the macro step; their forces at t, t + H/2 and t + H feed the ring RK4 stages;
 * the output is the exact model state sampled at the output instants (no decimation): the
   accelerations are those of the RK4 first stage at each sample time.
@@ -113,7 +113,9 @@ PREV_PEN = 17
 PREV_NT = 18
 PREV_QO = 19
 THETA = 20
-N_ELF = 21
+COS_OFF = 21
+SIN_OFF = 22
+N_ELF = 23
 
 # --- per-element int data -----------------------------------------------------------------
 DYN = 0
@@ -334,12 +336,14 @@ def ring_derivative(y, dy, lin, nodes, dt_lin, cfg):
 
 
 @numba.njit(cache=True)
-def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
+def _linearise(y, elf, eli, cfg, c_phase, s_phase, lin, qi_rec, qo_rec):
     """
     Fill ``lin`` with the massless elements' force, tangent and rate of change.
 
-    Evaluated at the current ring displacement and at the element angles advanced by
-    ``theta_shift`` (the middle of the output sample interval).
+    Evaluated at the current ring displacement and at the element angles phase + offset + slip,
+    where ``(c_phase, s_phase)`` are the cosine and sine of the cage phase at the middle of the
+    output sample interval (each element's own cos / sin of offset + slip are cached in
+    ``elf[:, COS_OFF]``, ``elf[:, SIN_OFF]``).
     """
     ex = y[XS] - y[XP]
     ey = y[YS] - y[YP]
@@ -378,9 +382,8 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
     for j in range(elf.shape[0]):
         if eli[j, DYN] == 1:
             continue
-        theta = elf[j, THETA] + theta_shift
-        c = math.cos(theta)
-        s = math.sin(theta)
+        c = c_phase * elf[j, COS_OFF] - s_phase * elf[j, SIN_OFF]
+        s = s_phase * elf[j, COS_OFF] + c_phase * elf[j, SIN_OFF]
         q_in, q_out, tangent = massless_force(c, s, ex, ey, cfg)
         cc = c * c
         cs = c * s
@@ -449,6 +452,14 @@ def _linearise(y, elf, eli, cfg, theta_shift, lin, qi_rec, qo_rec):
             lin[N_LIN + 4 * (2 + r) + col] = -wp * lsum * inv_p * inv_s
             lin[N_LIN + 4 * (2 + r) + 2 + col] = (diag * inv_p - (pp * lsum + m_b * (tsum - lsum))
                                                   * inv_p * inv_p)
+
+
+@numba.njit(cache=True, inline='always')
+def _offset_trig(elf, j):
+    """Cache cos / sin of element j's angular offset plus slip (after either changes)."""
+    angle = elf[j, OFF] + elf[j, XI]
+    elf[j, COS_OFF] = math.cos(angle)
+    elf[j, SIN_OFF] = math.sin(angle)
 
 
 @numba.njit(cache=True)
@@ -569,6 +580,7 @@ def _update_elements(t, y, u, du, phi, elf, eli, cfg, geom, floor_theta, floor_d
             row = rev - jitter_row0
             if 0 <= row < jitter.shape[0]:
                 elf[j, XI] = jitter[row, j]
+                _offset_trig(elf, j)
             eli[j, REV] = rev
         theta = base + elf[j, XI]
         elf[j, THETA] = theta
@@ -647,7 +659,8 @@ def advance(y, u, du, aux, elf, eli, cfg, geom, floor_theta, floor_depth, jitter
         any_dyn, n_events = _update_elements(t, y, u, du, phi, elf, eli, cfg, geom,
                                              floor_theta, floor_depth, jitter, jitter_row0,
                                              events, n_events)
-        _linearise(y, elf, eli, cfg, 0.5 * omega * dt_sample, lin, qi_rec, qo_rec)
+        phase = phi + 0.5 * omega * dt_sample
+        _linearise(y, elf, eli, cfg, math.cos(phase), math.sin(phase), lin, qi_rec, qo_rec)
         t_lin = t + 0.5 * dt_sample
         for k in range(n_macro):
             t_step = t + k * big_h

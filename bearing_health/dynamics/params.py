@@ -74,10 +74,10 @@ class SimulationParams:
         radial DOF integrated. False integrates every element (the full model; slow).
     macro_step_s : float or None
         Ring/resonator RK4 step; None chooses it from the highest structural frequency
-        (omega * dt <= 0.35) and a whole fraction of the output sample interval.
+        (omega * dt <= 0.55) and a whole fraction of the output sample interval.
     element_step_s : float or None
         Step of the element radial DOFs (velocity Verlet sub-cycles); None chooses it from the
-        element's radial contact mode at twice the nominal peak element load (omega dt <= 0.3).
+        element's radial contact mode at twice the nominal peak element load (omega dt <= 0.45).
     record_element_forces : bool
         Also return per-sample element forces and the inner-ring displacement in
         ``Recording.truth`` (``element_inner_force_n``, ``element_outer_force_n`` of shape

@@ -21,7 +21,7 @@ from bearing_health.recording import Recording
 import numpy as np
 
 DAMPING_RATIO = 0.05
-MACRO_OMEGA_DT = 0.35
+MACRO_OMEGA_DT = 0.55  # RK4: phase error (omega H)^5 / 120 per step, stable to 2.8
 ELEMENT_OMEGA_DT = 0.45
 UNCHANGED = object()
 TRUTH_KEYS = ('element_index', 'entry_times_s', 'entry_angles_rad', 'exit_times_s',
@@ -99,6 +99,8 @@ class Simulator:
         self._ensure_jitter(1)
         self.elf[:, mdl.XI] = self._jitter_rows[0]
         self.elf[:, mdl.THETA] = self.elf[:, mdl.OFF] + self.elf[:, mdl.XI]
+        self.elf[:, mdl.COS_OFF] = np.cos(self.elf[:, mdl.THETA])
+        self.elf[:, mdl.SIN_OFF] = np.sin(self.elf[:, mdl.THETA])
         self._solve_static()
         self._pending = []
 
