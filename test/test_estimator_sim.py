@@ -110,14 +110,16 @@ def test_too_few_passes_is_refused():
 
 @pytest.mark.slow
 def test_grid_accuracy():
-    errors = []
+    errors, base = [], []
     for length, rpm, load in itertools.product((1.0, 2.0, 3.0, 4.0), (600, 1800, 3000),
                                                (500, 5000)):
         res = estimate_recording(_simulate(length, rpm, load, seed=5), decide_aliasing=False)
         errors.append(res.defect_size_mm / length - 1.0)
+        base.append(res.defect_size_mm_baseline / length - 1.0)
     errors = np.abs(np.array(errors))
     assert np.all(np.isfinite(errors))
-    # Measured (report): MAE ~12 %, about half of the cases within 10 %; the issue asks for
-    # all within 10 % (unmet, see the report).
-    assert np.mean(errors) < 0.2
-    assert np.mean(errors < 0.10) > 0.4
+    # Measured (report): MAE 11.5 %, 71 % of the cases within 10 % (baseline MAE 43 %); the
+    # issue asks for all within 10 % (unmet: 600 rpm / 5 kN and short gaps at 3000 rpm).
+    assert np.mean(errors) < 0.13
+    assert np.mean(errors < 0.10) > 0.65
+    assert np.mean(errors) < 0.35 * np.mean(np.abs(base))
