@@ -1,5 +1,5 @@
 """
-One-spacing aliasing decision: is an outer-race spall shorter or longer than 2 pi / Z?
+One-spacing aliasing decision: is an outer-race spall shorter or longer than 2 pi / Z.
 
 When the spall is longer than one element spacing phi, element k+1 enters before element k
 leaves, so the entry -> exit timing reads theta_d mod phi (physics.md D5, F12): timing alone
@@ -34,7 +34,6 @@ from dataclasses import dataclass, replace
 import math
 
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
-from bearing_health.contact import contact_stiffness
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import ParameterError, require_range, SignalError
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep

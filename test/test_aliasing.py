@@ -1,0 +1,179 @@
+"""One-spacing aliasing decision on simulated signals (physics.md D5, F12; issue 7)."""
+
+import math
+
+from bearing_health.aliasing import (AliasingDecision, AliasingOptions, decide_aliasing,
+                                     predicted_frequency_ratios)
+from bearing_health.bearing import cage_speed_rad_s, preset
+from bearing_health.defect import OuterRaceDefect
+from bearing_health.dynamics import simulate, SimulationParams
+from bearing_health.errors import ParameterError
+import numpy as np
+import pytest
+
+B6205 = preset('6205')
+SPACING = B6205.element_spacing_rad
+
+
+def _defect(bearing, length_deg, depth_mm=0.5):
+    return OuterRaceDefect(length_m=math.radians(length_deg) * bearing.outer_race_radius_m,
+                           depth_m=depth_mm * 1e-3)
+
+
+def _pairs(truth):
+    """Detected-style (entry, next exit) pairs from the simulator truth, seconds."""
+    entries = np.sort(truth['entry_times_s'])
+    exits = np.sort(truth['exit_times_s'])
+    rows = []
+    for t in entries:
+        j = np.searchsorted(exits, t)
+        if j < exits.size:
+            rows.append((t, exits[j]))
+    return np.array(rows)
+
+
+class Case:
+    """One simulated recording with what the estimator would hand over."""
+
+    def __init__(self, bearing, length_deg, rpm, load_n, passes=45, snr_db=20.0, seed=1):
+        defect = None if length_deg is None else _defect(bearing, length_deg)
+        params = SimulationParams(bearing=bearing, defect=defect, shaft_rpm=rpm,
+                                  radial_load_n=load_n, slip_fraction=0.01, snr_db=snr_db,
+                                  seed=seed)
+        bpfo = rpm / 60.0 * 0.5 * (1 - bearing.diameter_ratio) * bearing.n_elements
+        self.recording = simulate(params, max(0.3, passes / bpfo))
+        self.bearing, self.rpm, self.load_n, self.length_deg = bearing, rpm, load_n, length_deg
+        if defect is not None:
+            rows = _pairs(self.recording.truth)
+            omega_c = cage_speed_rad_s(bearing, rpm / 60.0)
+            self.gap_rad = float(np.median(rows[:, 1] - rows[:, 0])) * omega_c
+
+    def decide(self, events=True, **options):
+        rec = self.recording
+        kwargs = {}
+        if events:
+            kwargs = {'exit_times_s': rec.truth['exit_times_s'],
+                      'entry_times_s': rec.truth['entry_times_s']}
+        return decide_aliasing(rec.signal, rec.fs_hz, self.bearing, self.rpm / 60.0,
+                               self.load_n, self.gap_rad, **kwargs, **options)
+
+
+@pytest.fixture(scope='module')
+def cases():
+    # An aliased pair with identical timing: 20 deg and 20 + 40 = 60 deg on the 6205.
+    return {name: Case(B6205, deg, 1200.0, 1000.0)
+            for name, deg in (('short', 20.0), ('long', 60.0))}
+
+
+@pytest.fixture(scope='module')
+def healthy():
+    return Case(B6205, None, 1200.0, 1000.0)
+
+
+def test_the_aliased_pair_has_the_same_timing(cases):
+    # physics.md D5: the entry -> next-exit gap reads theta_d mod phi for both.
+    assert cases['short'].gap_rad == pytest.approx(cases['long'].gap_rad, abs=math.radians(2.5))
+    assert 0.0 < cases['short'].gap_rad < SPACING
+
+
+def test_predicted_ratios_follow_physics_d4():
+    # physics.md D4, 6205 at 1 kN: one element out 1.08e8 -> 6.9e7 N/m (ratio of the mode
+    # frequencies sqrt(6.9 / 10.8) = 0.80); two out from one, ~7.3e7 -> 3.3e7 (0.67).
+    short, long_, states = predicted_frequency_ratios(B6205, 1000.0, math.radians(10.0))
+    assert short == pytest.approx(math.sqrt(6.9e7 / 1.08e8), rel=0.03)
+    assert long_ == pytest.approx(math.sqrt(3.3e7 / 7.3e7), rel=0.04)
+    assert states['k_rest_short_n_per_m'] == pytest.approx(1.08e8, rel=0.02)
+    assert states['k_gap_long_n_per_m'] < states['k_gap_short_n_per_m']
+
+
+def test_short_spall_is_not_flagged(cases):
+    decision = cases['short'].decide()
+    assert isinstance(decision, AliasingDecision)
+    assert decision.beyond_one_spacing is False, decision.reason
+    assert decision.confidence >= 0.75
+    ev = decision.evidence
+    # The measured ratio sits near the short prediction, well above the long one.
+    assert abs(math.log(ev['freq_ratio_measured'] / ev['freq_ratio_short'])) < abs(
+        math.log(ev['freq_ratio_measured'] / ev['freq_ratio_long']))
+
+
+def test_long_spall_is_flagged(cases):
+    decision = cases['long'].decide()
+    assert decision.beyond_one_spacing is True, decision.reason
+    assert decision.confidence >= 0.75
+    assert decision.evidence['freq_ratio_measured'] < decision.evidence['freq_ratio_short']
+
+
+@pytest.mark.parametrize('name, expected', [('short', False), ('long', True)])
+def test_own_synchronisation_without_event_times(cases, name, expected):
+    decision = cases[name].decide(events=False)
+    assert decision.evidence['events'] == 'located here'
+    assert decision.beyond_one_spacing is expected, decision.reason
+
+
+def test_healthy_bearing_is_not_flagged(healthy):
+    rec = healthy.recording
+    decision = decide_aliasing(rec.signal, rec.fs_hz, B6205, healthy.rpm / 60.0,
+                               healthy.load_n, math.radians(20.0))
+    assert decision.beyond_one_spacing is not True, decision.reason
+
+
+def test_evidence_is_plain(cases):
+    decision = cases['long'].decide()
+    for key, value in decision.evidence.items():
+        assert isinstance(key, str)
+        assert isinstance(value, (float, str)), (key, value)
+    assert set(decision.to_dict()) == {'beyond_one_spacing', 'confidence', 'evidence', 'reason'}
+
+
+def test_too_short_windows_are_undetermined(cases):
+    # Asking for more periods of the mode than the gap holds must give None, not a guess
+    # (the one-sided burst feature switched off).
+    decision = cases['long'].decide(min_cycles=19.0, max_cycles=40.0, burst_threshold=1e6)
+    assert decision.beyond_one_spacing is None
+    assert 'too short' in decision.reason
+
+
+def test_few_passes_and_bad_signals_are_undetermined(cases):
+    case = cases['short']
+    rec = case.recording
+    few = decide_aliasing(rec.signal, rec.fs_hz, B6205, case.rpm / 60.0, case.load_n,
+                          case.gap_rad, exit_times_s=rec.truth['exit_times_s'][:4])
+    assert few.beyond_one_spacing is None and 'passes' in few.reason
+    bad = rec.signal.copy()
+    bad[100] = np.nan
+    nan = decide_aliasing(bad, rec.fs_hz, B6205, case.rpm / 60.0, case.load_n, case.gap_rad)
+    assert nan.beyond_one_spacing is None and 'non-finite' in nan.reason
+
+
+def test_bad_parameters_raise():
+    x = np.random.default_rng(0).normal(size=4096)
+    with pytest.raises(ParameterError, match='gap_angle_rad'):
+        decide_aliasing(x, 51200.0, B6205, 20.0, 1000.0, SPACING)
+    with pytest.raises(ParameterError, match='load_n'):
+        decide_aliasing(x, 51200.0, B6205, 20.0, -1.0, 0.3)
+    with pytest.raises(ParameterError, match='min_cycles'):
+        AliasingOptions(min_cycles=0.0)
+    with pytest.raises(TypeError):
+        decide_aliasing(x, 51200.0, B6205, 20.0, 1000.0, 0.3, no_such_option=1)
+
+
+# --- heavier grid (slow) ------------------------------------------------------------------
+GRID = [(B6205, deg, rpm, load) for deg in (10.0, 30.0, 50.0, 70.0)
+        for rpm, load in ((600.0, 2000.0), (1800.0, 500.0), (3000.0, 5000.0))]
+GRID += [(preset('nu209'), deg, 600.0, 2000.0) for deg in (7.7, 15.4, 33.4, 41.1)]
+
+
+@pytest.mark.slow
+def test_grid_away_from_the_boundary():
+    decided = correct = 0
+    for bearing, deg, rpm, load in GRID:
+        phi_deg = math.degrees(bearing.element_spacing_rad)
+        assert abs(deg / phi_deg - 1.0) > 0.1
+        decision = Case(bearing, deg, rpm, load, seed=3).decide()
+        if decision.beyond_one_spacing is None:
+            continue
+        decided += 1
+        correct += decision.beyond_one_spacing == (deg > phi_deg)
+    assert decided >= 0.6 * len(GRID)
+    assert correct >= 0.95 * decided
