@@ -234,7 +234,8 @@ def _segment_local(rho, r, ax, ay, bx, by, inv_length2):
     dist = math.sqrt(dx * dx + dy * dy)
     if dist <= 0.0:
         return r, -1.0, 0.0
-    return r - dist, dx / dist, dy / dist
+    inv = 1.0 / dist
+    return r - dist, dx * inv, dy * inv
 
 
 @numba.njit(cache=True, inline='always')
@@ -305,11 +306,17 @@ def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax,
     best = -1.0
     sum_r = 0.0
     sum_t = 0.0
+    # Touching candidates and the unit normal of the last one (a single touch, the usual case,
+    # needs no weighted mean).
+    touching = 0
+    one_r = -1.0
+    one_t = 0.0
     # Intact arc, only where the element's angle is outside the spall.
     if rel <= e_rel or rel >= x_rel:
         best = intact
         if intact > 0.0:
             sum_r -= intact
+            touching += 1
     # Entry wall: corner (entry, R_o) to wall foot (wall_a, R_o + depth).
     pen, nr, nt = _segment_local(rho, r, ex, ey, ax, ay, inv_entry)
     if pen > best:
@@ -317,6 +324,9 @@ def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax,
     if pen > 0.0:
         sum_r += pen * nr
         sum_t += pen * nt
+        touching += 1
+        one_r = nr
+        one_t = nt
     # Exit wall: wall foot (wall_b, R_o + depth) to corner (exit, R_o).
     exit_pen, nr, nt = _segment_local(rho, r, bx, by, xx, xy, inv_exit)
     if exit_pen > best:
@@ -324,6 +334,9 @@ def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax,
     if exit_pen > 0.0:
         sum_r += exit_pen * nr
         sum_t += exit_pen * nt
+        touching += 1
+        one_r = nr
+        one_t = nt
     # Floor (radial), between the wall feet; skipped when even its shallowest point can
     # neither touch nor beat the best candidate (same result).
     if wa_rel < rel < wb_rel:
@@ -335,12 +348,18 @@ def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax,
                 best = pen
             if pen > 0.0:
                 sum_r -= pen
+                touching += 1
+                one_r = -1.0
+                one_t = 0.0
     if best <= 0.0:
         return best, -1.0, 0.0, exit_pen
+    if touching == 1:
+        return best, one_r, one_t, exit_pen
     norm = math.sqrt(sum_r * sum_r + sum_t * sum_t)
     if norm == 0.0:
         return best, -1.0, 0.0, exit_pen
-    return best, sum_r / norm, sum_t / norm, exit_pen
+    inv = 1.0 / norm
+    return best, sum_r * inv, sum_t * inv, exit_pen
 
 
 @numba.njit(cache=True)

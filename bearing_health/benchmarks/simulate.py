@@ -5,11 +5,11 @@ Prints, for the 6205 default (2 mm x 0.3 mm spall, 1800 rpm, 2 kN, 1 % slip, 51.
 in one run after JIT warm-up, on one core:
 
 * the real-time factor (simulated seconds per wall second, and per CPU second of this process:
-  the CPU figure is the one to read on a shared machine);
+  the CPU figure is the one to read on a shared machine), best (and median) of three runs;
 * the RMS error of the output against a fine-step reference run of the full model (every
   element integrated, steps 1/8 of the automatic ones);
 * the speed ratio against scipy ``solve_ivp`` (RK45) on the full model, same window;
-* the start time of a second process with the cached JIT;
+* the start time of a second process with the cached JIT (and Python's bytecode cache);
 * the ground-truth entry-exit angle against defect length, load and speed.
 """
 
@@ -17,6 +17,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 from bearing_health.bearing import preset
@@ -35,6 +36,16 @@ def _timed(function, *args):
     wall, cpu = time.perf_counter(), time.process_time()
     result = function(*args)
     return result, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _rtf(params, duration_s, repeats):
+    """Return (best wall RTF, best CPU RTF, median CPU RTF) over ``repeats`` runs."""
+    walls, cpus = [], []
+    for _ in range(repeats):
+        _, wall, cpu = _timed(simulate, params, duration_s)
+        walls.append(duration_s / wall)
+        cpus.append(duration_s / cpu)
+    return max(walls), max(cpus), float(np.median(cpus))
 
 
 def _rms_error(signal, reference):
@@ -105,13 +116,14 @@ def run(args):
           f' highest structural mode {info.highest_structural_hz / 1e3:.1f} kHz), element '
           f'{info.element_step_s * 1e6:.3f} us ({info.element_substeps} sub-steps, element '
           f'radial mode {info.element_mode_hz / 1e3:.1f} kHz)')
-    recording, wall, cpu = _timed(simulate, params, duration)
-    print(f'real-time factor: {duration / wall:.2f} (wall), {duration / cpu:.2f} (CPU) over '
-          f'{duration:g} s simulated')
+    repeats = 3
+    wall, cpu, cpu_median = _rtf(params, duration, repeats)
+    print(f'real-time factor: {wall:.2f} (wall), {cpu:.2f} (CPU; median {cpu_median:.2f}) over '
+          f'{duration:g} s simulated, best of {repeats}')
     healthy = params.with_changes(defect=None)
-    _, wall_h, cpu_h = _timed(simulate, healthy, duration)
-    print(f'real-time factor, healthy bearing: {duration / wall_h:.2f} (wall), '
-          f'{duration / cpu_h:.2f} (CPU)')
+    wall_h, cpu_h, cpu_h_median = _rtf(healthy, duration, repeats)
+    print(f'real-time factor, healthy bearing: {wall_h:.2f} (wall), {cpu_h:.2f} (CPU; median '
+          f'{cpu_h_median:.2f})')
     window = 0.1 if quick else 0.25
     fast = simulate(params, window).signal
     reference = _reference(params, window)
@@ -130,10 +142,15 @@ def run(args):
           f' {ivp_cpu:.2f} s CPU, {nfev} evaluations; speed ratio {ivp_cpu / cpu_f:.0f}x '
           f'(fast model), {ivp_cpu / cpu_full:.0f}x (full model, same fixed-step integrator); '
           f'RMS difference solve_ivp vs full fixed-step {100 * _rms_error(ref_ivp, ivp):.2f} %')
-    start, inside, floor = _second_process_start()
+    start, inside, floor = _second_process_start(bytecode_cache=True)
     print(f'second-process start with cached JIT (import + 5 ms simulation): {inside:.2f} s '
           f'in-process, {start:.2f} s including the interpreter; numba alone (import + first '
           f'call of one cached function): {floor:.2f} s in-process')
+    if os.environ.get('PYTHONDONTWRITEBYTECODE'):
+        start, inside, floor = _second_process_start(bytecode_cache=False)
+        print(f'  as launched here (PYTHONDONTWRITEBYTECODE set: every module recompiled from '
+              f'source): {inside:.2f} s in-process, {start:.2f} s with the interpreter, numba '
+              f'alone {floor:.2f} s')
     if quick:
         return 0
     print('entry-exit angle / defect angle (median over passes, 0.3 mm deep, 1 s each):')
@@ -155,17 +172,30 @@ FLOOR_SCRIPT = ('import time; t = time.perf_counter(); import numba; '
                 'print(time.perf_counter() - t)')
 
 
-def _second_process_start():
-    """Return (wall incl. interpreter, in-process, numba floor in-process), best of three."""
+def _second_process_start(bytecode_cache=True):
+    """
+    Return (wall incl. interpreter, in-process, numba floor in-process), best of three.
+
+    ``bytecode_cache`` runs the children as an installed package runs, with Python's bytecode
+    cache (in a temporary PYTHONPYCACHEPREFIX, filled by a first untimed run, so that no .pyc
+    lands in the source tree) even when this process has PYTHONDONTWRITEBYTECODE set.
+    """
     env = dict(os.environ)
-    best, inside, floor = math.inf, math.inf, math.inf
-    for _ in range(3):
-        started = time.perf_counter()
-        done = subprocess.run([sys.executable, '-c', START_SCRIPT], check=True, env=env,
-                              capture_output=True, text=True)
-        best = min(best, time.perf_counter() - started)
-        inside = min(inside, float(done.stdout.split()[-1]))
-        done = subprocess.run([sys.executable, '-c', FLOOR_SCRIPT], check=True, env=env,
-                              capture_output=True, text=True)
-        floor = min(floor, float(done.stdout.split()[-1]))
+    with tempfile.TemporaryDirectory(prefix='bh_pycache_') as prefix:
+        if bytecode_cache:
+            env.pop('PYTHONDONTWRITEBYTECODE', None)
+            env['PYTHONPYCACHEPREFIX'] = prefix
+            for script in (START_SCRIPT, FLOOR_SCRIPT):
+                subprocess.run([sys.executable, '-c', script], check=True, env=env,
+                               capture_output=True, text=True)
+        best, inside, floor = math.inf, math.inf, math.inf
+        for _ in range(3):
+            started = time.perf_counter()
+            done = subprocess.run([sys.executable, '-c', START_SCRIPT], check=True, env=env,
+                                  capture_output=True, text=True)
+            best = min(best, time.perf_counter() - started)
+            inside = min(inside, float(done.stdout.split()[-1]))
+            done = subprocess.run([sys.executable, '-c', FLOOR_SCRIPT], check=True, env=env,
+                                  capture_output=True, text=True)
+            floor = min(floor, float(done.stdout.split()[-1]))
     return best, inside, floor

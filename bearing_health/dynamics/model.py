@@ -81,7 +81,8 @@ KZ_HI = 35
 INV_MS = 36
 INV_MP = 37
 INV_MR = 38
-N_CFG = 39
+INV_MB = 39
+N_CFG = 40
 
 # --- ring state indices -------------------------------------------------------------------
 XS = 0
@@ -142,6 +143,7 @@ STATUS_RUNAWAY = 2
 STATUS_EVENTS_FULL = 3
 
 TWO_PI = 2.0 * math.pi
+INV_TWO_PI = 1.0 / TWO_PI
 N_LIN = 16
 LIN_SIZE = N_LIN + 16
 DESTRESS_FRACTION = 0.1
@@ -158,7 +160,7 @@ def _hertz(constant, deflection, exponent):
 
 @numba.njit(cache=True, inline='always')
 def _wrap(angle):
-    return angle - TWO_PI * math.floor((angle + math.pi) / TWO_PI)
+    return angle - TWO_PI * math.floor((angle + math.pi) * INV_TWO_PI)
 
 
 SMALL_ANGLE_RAD = 1e-3
@@ -225,8 +227,7 @@ def element_forces(theta, c, s, u, du, sx, sy, vsx, vsy, px, py, vpx, vpy, cfg, 
         q_out = _hertz(cfg[K_OUT], pen, n) + c_cont * rate
         if q_out < 0.0:
             q_out = 0.0
-    m_b = cfg[M_B]
-    accel = (q_in + q_out * n_r) / m_b + omega * omega * radius - cfg[GRAV] * s
+    accel = (q_in + q_out * n_r) * cfg[INV_MB] + omega * omega * radius - cfg[GRAV] * s
     return q_in, q_out, n_r, n_t, pen, accel, theta_outer, wall_pen
 
 

@@ -203,6 +203,7 @@ class Simulator:
         cfg[mdl.INV_MS] = 1.0 / params.shaft_mass_kg
         cfg[mdl.INV_MP] = 1.0 / params.pedestal_mass_kg
         cfg[mdl.INV_MR] = 1.0 / params.resonator_mass_kg
+        cfg[mdl.INV_MB] = 1.0 / m_b
         cfg[mdl.KZ_LO] = -half - reach
         cfg[mdl.KZ_HI] = half + reach
         self.cfg = cfg
