@@ -200,7 +200,7 @@ def _burst_onset(energy, start, stop, level, max_quiet_n):
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
     """Return the samples from where the band kernel's squared envelope reaches a fraction."""
-    size = min(n, 1 << 14)
+    size = min(n, 1 << 12)
     kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
                                            0.25)) ** 2
     kernel = np.roll(kernel, size // 2)

@@ -42,7 +42,9 @@ class OperatingDeflections:
     ``approach_m``: radial approach of the most loaded element, inner + outer Hertz deflection
     (its centre's radial offset from the unloaded position once it leaves the outer race).
     ``inner_ring_extra_drop_m``: extra inner-ring descent along the load line while that element
-    is unloaded by the defect. ``max_element_load_n``: its load.
+    is unloaded by the defect. ``max_element_load_n``: its load. ``inner_share``: the inner
+    contact's part of the approach, delta_i / (delta_i + delta_o) (the element centre moves
+    out by the inner contact's relief as the corner falls away beneath it).
     """
 
     approach_m: float
@@ -50,6 +52,7 @@ class OperatingDeflections:
     max_element_load_n: float
     unloaded_stiffness_n_per_m: float = float('nan')
     source: str = 'quasistatic'
+    inner_share: float = 0.5
 
 
 def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
@@ -66,8 +69,9 @@ def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
     intact = quasistatic.solve_equilibrium(bearing, load_n, cage_angle_rad=defect_centre_angle_rad)
     j = int(np.argmin(np.abs(np.angle(np.exp(1j * (
         intact.element_angles_rad - (-0.5 * math.pi + defect_centre_angle_rad)))))))
-    approach = float(intact.element_inner_approach_m[j] + intact.element_outer_approach_m[j])
-    approach = max(approach, 0.0)
+    inner = float(intact.element_inner_approach_m[j])
+    approach = max(float(inner + intact.element_outer_approach_m[j]), 0.0)
+    share = inner / approach if approach > 0.0 else 0.5
     # The same element inside a deep spall of one quarter spacing: the ring's extra descent.
     length = 0.25 * bearing.element_spacing_rad * bearing.outer_race_radius_m
     spall = OuterRaceDefect(length_m=length, depth_m=min(1e-3, 0.2 * bearing.element_radius_m),
@@ -83,7 +87,8 @@ def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
         k_unloaded = float(loaded.stiffness_n_per_m[1, 1])
     except Exception:  # noqa: B902 - a failed solve only loses the ring-motion terms
         extra, k_unloaded = 0.0, float(intact.stiffness_n_per_m[1, 1])
-    return OperatingDeflections(approach, extra, float(intact.element_loads_n[j]), k_unloaded)
+    return OperatingDeflections(approach, extra, float(intact.element_loads_n[j]), k_unloaded,
+                                inner_share=float(np.clip(share, 0.0, 1.0)))
 
 
 def corner_angle_rad(bearing, h_m):
@@ -160,9 +165,10 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     else:
         h_ring = h_en + max(drop, 0.0)
     tau = max(t_strike - t_pivot, 0.0)
-    # Leaving the corner the centre keeps the radial speed of its pivot path h = Delta^-1(phi)
-    # (dh/dt = omega_c Delta rho R_o / (r - h) at phi = Delta_en), then flies (A3).
-    v_pivot = omega_c * pivot * rho * bearing.outer_race_radius_m / max(
+    # As the corner falls away beneath it (h = Delta^-1(phi), dh/dt = omega_c Delta rho R_o /
+    # (r - h)) the element, held on the inner ring, moves out by the inner contact's relief:
+    # it leaves the corner with that share of the corner's speed and flies on (A3).
+    v_pivot = deflections.inner_share * omega_c * pivot * rho * bearing.outer_race_radius_m / max(
         bearing.element_radius_m - h_en, 1e-9)
     h_free = h_en + v_pivot * tau + 0.5 * accel * tau * tau
     h = max(h_free, h_ring)
@@ -250,7 +256,8 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         changed = OperatingDeflections(factor * deflections.approach_m,
                                        factor * deflections.inner_ring_extra_drop_m,
                                        deflections.max_element_load_n,
-                                       deflections.unloaded_stiffness_n_per_m)
+                                       deflections.unloaded_stiffness_n_per_m,
+                                       inner_share=deflections.inner_share)
         spread.append(corrected_size_m(bearing, gap_s, shaft_hz, changed, *args,
                                        shaft_mass_kg=factor * shaft_mass_kg)[0])
     model = 0.5 * abs(spread[1] - spread[0])
