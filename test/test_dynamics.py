@@ -288,3 +288,35 @@ def test_cli_rejects_bad_values_in_one_line(capsys):
     assert main(['simulate', '--out', 'x.npz', '--defect-length-mm', '90']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'length_m' in err[0]
+
+
+def test_model_outer_contact_is_the_lead_kernel():
+    # The integrator's fast path (precomputed corners, angles by rotation) must be the same
+    # contact as bearing_health.defect.outer_contact, to round-off, across the defect.
+    from bearing_health.defect import defect_profile, outer_contact
+    from bearing_health.dynamics import model as mdl
+
+    params = SimulationParams(defect=OuterRaceDefect.from_mm(3.0, 0.3, entry_edge_angle_deg=40.0))
+    sim = Simulator(params)
+    profile = defect_profile(params.bearing, params.defect)
+    geom, floor_theta, floor_depth = sim._profile
+    cfg = sim.cfg
+    rng = np.random.default_rng(2)
+    touched = 0
+    for _ in range(300):
+        theta = cfg[mdl.CENTRE] + rng.uniform(cfg[mdl.KZ_LO], cfg[mdl.KZ_HI])
+        u = rng.uniform(-5e-6, 60e-6)
+        px, py = rng.uniform(-3e-6, 3e-6, 2)
+        c, s = math.cos(theta), math.sin(theta)
+        result = mdl.element_forces(theta, c, s, u, 0.0, 0.0, 0.0, 0.0, 0.0, px, py, 0.0, 0.0,
+                                    cfg, geom, floor_theta, floor_depth)
+        pen, n_r, n_t, theta_outer = result[4], result[2], result[3], result[6]
+        rho = cfg[mdl.R_PITCH] + u - (px * c + py * s)
+        expected = outer_contact(theta_outer, rho, cfg[mdl.R_EL], profile.params,
+                                 profile.floor_theta, profile.floor_depth)
+        assert pen == pytest.approx(expected[0], abs=1e-15)
+        if expected[0] > 1e-12:
+            touched += 1
+            assert n_r == pytest.approx(expected[1], abs=1e-9)
+            assert n_t == pytest.approx(expected[2], abs=1e-9)
+    assert touched > 30

@@ -576,7 +576,7 @@ def _update_elements(t, y, u, du, phi, elf, eli, cfg, geom, floor_theta, floor_d
     any_dyn = False
     for j in range(elf.shape[0]):
         base = phi + elf[j, OFF]
-        rev = int(math.floor((base - cfg[REDRAW]) / TWO_PI)) - eli[j, K0]
+        rev = int(math.floor((base - cfg[REDRAW]) * INV_TWO_PI)) - eli[j, K0]
         if rev != eli[j, REV] and eli[j, INWIN] != 1:
             row = rev - jitter_row0
             if 0 <= row < jitter.shape[0]:
@@ -809,7 +809,7 @@ def full_rhs(t, state, cfg, geom, floor_theta, floor_depth, offsets, k0, jitter,
     phi = phi0 + cfg[OMEGA_C] * t
     for j in range(z):
         base = phi + offsets[j]
-        rev = int(math.floor((base - cfg[REDRAW]) / TWO_PI)) - k0[j]
+        rev = int(math.floor((base - cfg[REDRAW]) * INV_TWO_PI)) - k0[j]
         row = min(max(rev, 0), jitter.shape[0] - 1)
         theta = base + jitter[row, j]
         c = math.cos(theta)
