@@ -218,7 +218,7 @@ def _noise_power(values):
 
 
 def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_band_hz=None,
-                  spectrum=None):
+                  spectrum=None, impact_envelope=None):
     """
     Detect per-pass entry and exit events of an outer-race spall.
 
@@ -238,6 +238,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         The band of the impact envelope; chosen by the kurtogram when omitted.
     spectrum : numpy.ndarray, optional
         ``numpy.fft.rfft`` of ``whitened`` (reuse).
+    impact_envelope : numpy.ndarray, optional
+        The squared envelope of ``impact_band_hz`` (0.25 band taper), to reuse.
 
     Returns
     -------
@@ -264,8 +266,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         spectrum = np.fft.rfft(w)
     pivot_s = opt.pivot_s if opt.pivot_s else 3e-4
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
-    e_hi = _smooth(np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, impact_band_hz,
-                                                 0.25)) ** 2, smooth_n)
+    if impact_envelope is None:
+        impact_envelope = np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, impact_band_hz,
+                                                        0.25)) ** 2
+    e_hi = _smooth(impact_envelope, smooth_n)
     # The de-stress lasts about pivot_s: its response lies below ~2 / pivot_s, and below the
     # impact band (physics.md B: step-like, low frequency).
     low_top = opt.low_band_max_hz or min(opt.low_band_cycles / pivot_s, 0.45 * fs_hz)
