@@ -261,6 +261,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                   spectrum=spectrum)
     except SignalError as error:
         notes.append(f'size not estimated: {error}')
+        if 2.0 / pivot_s > 0.45 * fs:
+            notes.append(f'the de-stress (pivot ~{1e3 * pivot_s:.2f} ms) needs a band up to '
+                         f'~{2.0 / pivot_s:.0f} Hz: {fs:g} Hz sampling cannot resolve the '
+                         f'entry event')
         result.message = '; '.join(notes)
         return result
     t0 = float(recording.start_time_s or 0.0)
