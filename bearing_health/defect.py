@@ -16,6 +16,12 @@ is oblique (not radial).
 Where two candidates touch at once (an element bridging a narrow defect) the direction is their
 load-weighted mean, which keeps the force continuous and a defect narrower than the footprint
 nearly invisible, as it should be.
+
+Numerics: the kernel works in the element's local frame (centre at (rho, 0)) with the four corner
+points rotated into it. :func:`outer_contact` (the public API) rotates them with one cosine /
+sine per corner; :func:`outer_contact_rotated` takes them from :func:`kernel_geometry`
+(precomputed once per defect) and the caller's cosine / sine of the element angle, which is what
+the dynamic model's inner loop uses. Both give the same numbers to round-off.
 """
 
 from dataclasses import asdict, dataclass

@@ -8,7 +8,10 @@ Model (physics.md A1 "with ball DOFs", A2-A4; Sawalhi & Randall 2008 for the 5-D
   circle);
 * inner contact, radial Hertz: Q_i = K_i <s . e_r - u - P_d/2>^n (+ c d/dt while in contact);
 * outer contact through the lead's finite-size kernel :func:`bearing_health.defect.outer_contact`
-  (element circle of radius r, centre at radius rho = dm/2 + u - p . e_r in the outer-ring frame):
+  in its precomputed-corner form :func:`~bearing_health.defect.outer_contact_rotated` (same
+  results to round-off; the element's cos / sin come from the integrator by rotation, so a
+  sub-step needs no trigonometry) (element circle of radius r, centre at radius
+  rho = dm/2 + u - p . e_r in the outer-ring frame):
   Q_o = K_o pen^n (+ c d(pen)/dt while in contact) along the returned direction (n_r, n_t); the
   element takes the radial part, the pedestal takes the whole reaction and the cage (kinematic)
   the element's tangential part;
