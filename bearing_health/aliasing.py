@@ -43,6 +43,8 @@ from scipy import signal as sps
 
 LOW_BAND_EDGE_HZ = 60.0
 N_BLOCKS = 5
+MAX_DAMPING = 0.4
+MAX_PAIR_RATIO = 0.95
 
 
 @dataclass(frozen=True)
@@ -232,7 +234,17 @@ def _find_exits(x, fs_hz, period_s, band_hz):
         return np.array([])
     heights = env[peaks]
     keep = heights > max(4.0 * np.median(env), 0.2 * np.median(heights))
-    return peaks[keep] / fs_hz
+    # The exit is the onset of the impact burst (the first strike of the exit corner), not its
+    # largest peak: walk back while the envelope stays above 10 % of the peak (at most 2 ms).
+    onsets = []
+    back = int(min(2e-3, 0.2 * period_s) * fs_hz)
+    for p in peaks[keep]:
+        level = 0.1 * env[p]
+        i = p
+        while i > max(p - back, 0) and env[i - 1] > level:
+            i -= 1
+        onsets.append(i)
+    return np.array(onsets, dtype=np.float64) / fs_hz
 
 
 def _pair_events(exits, entries, gap_s, period_s):
@@ -307,6 +319,7 @@ def _segment_modes(segments, fs_hz, order):
 
 
 def _dominant(modes, f_lo, f_hi, max_damping=0.4):
+    """Return the most energetic mode within a band and a damping limit, or None."""
     ok = [m for m in modes if f_lo <= m[0] <= f_hi and -0.02 <= m[1] <= max_damping]
     return max(ok, key=lambda m: m[2]) if ok else None
 
@@ -316,18 +329,26 @@ def _truncate(windows, length_s):
 
 
 def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, orders):
+    """
+    Pair the rest-state mode with its gap-state counterpart, per order.
+
+    The rest modes are tried by decreasing energy; the first one with a gap mode below
+    ``MAX_PAIR_RATIO`` of its frequency (and above ``ratio_floor``) is the mode that feels
+    the bearing stiffness (a housing mode that does not shift is skipped).
+    """
     band_lo = options.mode_band_hz[0]
     band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
     out = []
     for order in orders:
-        rest = _dominant(_segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz,
-                                        order), band_lo, band_hi)
-        if rest is None:
-            continue
-        gap = _dominant(_segment_modes(_segments(y, fs_hz, gap_windows, order), fs_hz, order),
-                        ratio_floor * rest[0], 1.02 * rest[0])
-        if gap is not None:
-            out.append((gap[0] / rest[0], rest[0], gap[0]))
+        rest_modes = _segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz, order)
+        gap_modes = _segment_modes(_segments(y, fs_hz, gap_windows, order), fs_hz, order)
+        candidates = sorted((m for m in rest_modes if band_lo <= m[0] <= band_hi
+                             and -0.02 <= m[1] <= MAX_DAMPING), key=lambda m: -m[2])
+        for rest in candidates:
+            gap = _dominant(gap_modes, ratio_floor * rest[0], MAX_PAIR_RATIO * rest[0])
+            if gap is not None:
+                out.append((gap[0] / rest[0], rest[0], gap[0]))
+                break
     return out
 
 
@@ -338,16 +359,11 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
     The ratio is the median over the linear-prediction orders; the blocks (fifths of the
     passes) give the statistical scatter.
     """
-    band_lo = options.mode_band_hz[0]
-    band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
-    first = []
-    for order in options.ar_orders:
-        rest = _dominant(_segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz,
-                                        order), band_lo, band_hi)
-        if rest is not None:
-            first.append(rest[0])
+    first = _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor,
+                        options.ar_orders)
     if not first:
         return None
+    first = [f[1] for f in first]
     # The free response decays (a few % damping): keep the first ``max_cycles`` periods of
     # each window, where the ringing stands above the noise, in both states alike.
     length_s = options.max_cycles / float(np.median(first))
@@ -482,8 +498,11 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     if exit_times_s is None:
         exit_times_s = _find_exits(x, fs_hz, period_s, band_hz)
         evidence['events'] = 'located here'
+        # Own timing is coarser: keep the windows clear of the events by a margin.
+        margin_s = min(5e-4, 0.1 * gap_s)
     else:
         evidence['events'] = 'given'
+        margin_s = 0.0
     rows = _pair_events(exit_times_s, entry_times_s, gap_s, period_s)
     evidence['passes_used'] = float(rows.shape[0])
     if rows.shape[0] < opt.min_passes:
@@ -513,8 +532,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
     y, fd = _low_band(x, fs_hz, opt.mode_band_hz)
     entry_guard = max(1.5 / fd, half_width / omega_c)
-    gap_windows = [(a + entry_guard, b) for a, b, _ in rows]
-    rest_windows = [(b + 1.5 / fd, c - 1.5 / fd) for _, b, c in rows]
+    gap_windows = [(a + entry_guard + margin_s, b - margin_s) for a, b, _ in rows]
+    rest_windows = [(b + 1.5 / fd + margin_s, c - 1.5 / fd - margin_s) for _, b, c in rows]
     gap_len = float(np.median([b - a for a, b in gap_windows]))
     rest_len = float(np.median([b - a for a, b in rest_windows]))
     ratio_floor = max(0.3, 0.6 * r_long)
@@ -554,15 +573,15 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         evidence['freq_ratio_log_sd_measured'] = meas_sd
         evidence['freq_ratio_log_sd_short'] = sd_s
         evidence['freq_ratio_log_sd_long'] = sd_l
-        sd = max(sd_s, sd_l)
         if min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
         elif sep < 0.03:
             freq_note = 'the two hypotheses predict the same frequency ratio'
-        elif lr_m > lr_s + 3.0 * sd + 0.05:
-            freq_note = f'no stiffness modulation seen (ratio {ratio:.3f})'
-        elif lr_m < lr_l - 3.0 * sd - 0.05:
+        elif lr_m > 0.5 * lr_s:
+            freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
+                         f'predicted shift)')
+        elif lr_m < 1.6 * lr_l:
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '
                          f'spacings, or a spurious mode)')
         else:

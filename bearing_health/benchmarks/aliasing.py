@@ -1,0 +1,141 @@
+"""
+`bearing-health bench aliasing`: accuracy of the one-spacing aliasing decision.
+
+Simulates outer-race spalls shorter and longer than one element spacing (the aliased partners
+L and L + phi have the same entry -> exit timing) on the 6205 over speeds, loads and noise, and
+on the nu209 roller preset, away from the boundary (|L / phi - 1| > 0.1). For each case the
+decision is made twice: with the simulator's event times (as the estimator hands them over)
+and with the module's own synchronisation. Prints the decision accuracy (correct over all
+cases, undetermined counting as not correct), the coverage and the accuracy of the decided
+cases, and the separation of each feature: the measured shaft-mode frequency ratio per class
+against its predictions (mean, spread, d'), and how often the rest-window burst fires.
+"""
+
+import itertools
+import math
+import time
+
+from bearing_health.aliasing import decide_aliasing
+from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+from bearing_health.defect import OuterRaceDefect
+from bearing_health.progress import Progress
+import numpy as np
+
+
+def _grid(quick):
+    if quick:
+        ball = itertools.product(('6205',), (20.0, 30.0, 60.0, 70.0), (900.0, 2400.0),
+                                 (1000.0, 3000.0), (20.0,))
+        roller = itertools.product(('nu209',), (15.4, 41.1), (600.0,), (2000.0,), (20.0,))
+    else:
+        ball = itertools.product(('6205',), (10.0, 20.0, 30.0, 50.0, 60.0, 70.0),
+                                 (600.0, 1200.0, 1800.0, 3000.0),
+                                 (500.0, 1000.0, 2000.0, 5000.0), (20.0, 10.0))
+        roller = itertools.product(('nu209',), (7.7, 15.4, 20.6, 33.4, 41.1, 46.3),
+                                   (600.0, 1800.0, 3000.0), (2000.0, 8000.0), (20.0,))
+    return list(ball) + list(roller)
+
+
+def _simulate(name, length_deg, rpm, load_n, snr_db, seed):
+    from bearing_health.dynamics import simulate, SimulationParams
+    bearing = preset(name)
+    defect = OuterRaceDefect(length_m=math.radians(length_deg) * bearing.outer_race_radius_m,
+                             depth_m=0.5e-3)
+    params = SimulationParams(bearing=bearing, defect=defect, shaft_rpm=rpm,
+                              radial_load_n=load_n, slip_fraction=0.01, snr_db=snr_db,
+                              seed=seed)
+    bpfo = fault_frequencies(bearing, rpm / 60.0).bpfo_hz
+    return bearing, simulate(params, max(0.3, 45.0 / bpfo))
+
+
+def _gap_rad(bearing, rpm, truth):
+    entries = np.sort(truth['entry_times_s'])
+    exits = np.sort(truth['exit_times_s'])
+    j = np.searchsorted(exits, entries)
+    ok = j < exits.size
+    gaps = exits[j[ok]] - entries[ok]
+    return float(np.median(gaps)) * cage_speed_rad_s(bearing, rpm / 60.0)
+
+
+def _summary(label, rows):
+    total = len(rows)
+    decided = [r for r in rows if r['decision'] is not None]
+    correct = sum(r['decision'] == r['long'] for r in decided)
+    if not total:
+        return
+    acc_decided = 100.0 * correct / len(decided) if decided else float('nan')
+    print(f'  {label:<34} correct {correct:3d}/{total:<3d} = {100.0 * correct / total:5.1f} % '
+          f'| decided {len(decided):3d} ({100.0 * len(decided) / total:5.1f} %), of which '
+          f'{acc_decided:5.1f} % correct (target >= 95 % correct)')
+
+
+def _separation(rows):
+    def stats(values):
+        v = np.array([x for x in values if np.isfinite(x)])
+        return (float(np.mean(v)), float(np.std(v)), v.size) if v.size else (math.nan,) * 3
+    short = stats(math.log(r['ratio']) for r in rows if not r['long'])
+    long_ = stats(math.log(r['ratio']) for r in rows if r['long'])
+    pred_s = stats(math.log(r['pred_short']) for r in rows)
+    pred_l = stats(math.log(r['pred_long']) for r in rows)
+    pooled = math.sqrt(0.5 * (short[1] ** 2 + long_[1] ** 2))
+    d_prime = abs(short[0] - long_[0]) / pooled if pooled > 0 else math.nan
+    print(f'    frequency ratio f_gap/f_rest measured: shorter {math.exp(short[0]):.3f} '
+          f'(log sd {short[1]:.3f}, n={short[2]}), longer {math.exp(long_[0]):.3f} '
+          f'(log sd {long_[1]:.3f}, n={long_[2]}); d-prime = {d_prime:.1f}')
+    print(f'    predicted (quasi-static): shorter {math.exp(pred_s[0]):.3f}, longer '
+          f'{math.exp(pred_l[0]):.3f}')
+    fires_long = [r['burst'] >= r['burst_thr'] for r in rows if r['long']]
+    burst_short = [r['burst'] for r in rows if not r['long'] and np.isfinite(r['burst'])]
+    if fires_long:
+        print(f'    rest-window burst: fires in {100.0 * np.mean(fires_long):.0f} % of the longer '
+              f'cases; largest value in shorter cases {max(burst_short, default=math.nan):.2f} '
+              f'(threshold >= {min(r["burst_thr"] for r in rows):.2f})')
+
+
+def _row(bearing, length_deg, decision):
+    ev = decision.evidence
+    return {'long': length_deg > math.degrees(bearing.element_spacing_rad),
+            'decision': decision.beyond_one_spacing,
+            'ratio': ev.get('freq_ratio_measured', math.nan),
+            'pred_short': ev.get('freq_ratio_short', math.nan),
+            'pred_long': ev.get('freq_ratio_long', math.nan),
+            'burst': ev.get('rest_burst_ratio', math.nan),
+            'burst_thr': ev.get('rest_burst_threshold', math.inf)}
+
+
+def run(args):
+    """Print aliasing-decision accuracy and per-feature separation over a simulated grid."""
+    quick = getattr(args, 'quick', False)
+    grid = _grid(quick)
+    rows = {'events': [], 'own': []}
+    by_bearing = {}
+    seconds = 0.0
+    calls = 0
+    print(f'aliasing decision: {len(grid)} simulated cases (0.5 mm deep spalls, 1 % slip), '
+          f'|L/phi - 1| > 0.1')
+    with Progress(len(grid), 'aliasing grid', getattr(args, 'quiet', False)) as progress:
+        for seed, (name, length_deg, rpm, load_n, snr_db) in enumerate(grid):
+            bearing, rec = _simulate(name, length_deg, rpm, load_n, snr_db, seed + 1)
+            assert abs(length_deg / math.degrees(bearing.element_spacing_rad) - 1.0) > 0.1
+            gap = _gap_rad(bearing, rpm, rec.truth)
+            for key, events in (('events', True), ('own', False)):
+                kwargs = ({'exit_times_s': rec.truth['exit_times_s'],
+                           'entry_times_s': rec.truth['entry_times_s']} if events else {})
+                started = time.perf_counter()
+                decision = decide_aliasing(rec.signal, rec.fs_hz, bearing, rpm / 60.0, load_n,
+                                           gap, **kwargs)
+                seconds += time.perf_counter() - started
+                calls += 1
+                row = _row(bearing, length_deg, decision)
+                rows[key].append(row)
+                by_bearing.setdefault((name, key), []).append(row)
+            progress.update(1)
+    print('decision accuracy (undetermined counts as not correct):')
+    for (name, key), group in sorted(by_bearing.items()):
+        label = f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
+        _summary(label, group)
+    for name in sorted({n for n, _ in by_bearing}):
+        print(f'  feature separation, {name} (event times given):')
+        _separation(by_bearing[(name, 'events')])
+    print(f'decision time: {1e3 * seconds / max(calls, 1):.1f} ms per call (mean)')
+    return 0
