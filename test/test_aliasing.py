@@ -35,11 +35,12 @@ def _pairs(truth):
 class Case:
     """One simulated recording with what the estimator would hand over."""
 
-    def __init__(self, bearing, length_deg, rpm, load_n, passes=45, snr_db=20.0, seed=1):
+    def __init__(self, bearing, length_deg, rpm, load_n, passes=45, snr_db=20.0, seed=1,
+                 **structure):
         defect = None if length_deg is None else _defect(bearing, length_deg)
         params = SimulationParams(bearing=bearing, defect=defect, shaft_rpm=rpm,
                                   radial_load_n=load_n, slip_fraction=0.01, snr_db=snr_db,
-                                  seed=seed)
+                                  seed=seed, **structure)
         bpfo = rpm / 60.0 * 0.5 * (1 - bearing.diameter_ratio) * bearing.n_elements
         self.recording = simulate(params, max(0.3, passes / bpfo))
         self.bearing, self.rpm, self.load_n, self.length_deg = bearing, rpm, load_n, length_deg
@@ -109,6 +110,28 @@ def test_own_synchronisation_without_event_times(cases, name, expected):
     decision = cases[name].decide(events=False)
     assert decision.evidence['events'] == 'located here'
     assert decision.beyond_one_spacing is expected, decision.reason
+
+
+# A different machine: a stiff heavy housing, the sensor on the housing and a lower sensor
+# resonance. Nothing in the decision is fitted to the simulator's structure, so the aliased
+# pair must still be told apart.
+OTHER_MACHINE = {'pedestal_mass_kg': 10.0, 'pedestal_stiffness_n_per_m': 2e8,
+                 'measurement_point': 'pedestal', 'resonator_stiffness_n_per_m': 2e9}
+
+
+@pytest.mark.parametrize('length_deg, expected', [(20.0, False), (60.0, True)])
+def test_decision_does_not_depend_on_the_structure(length_deg, expected):
+    case = Case(B6205, length_deg, 1200.0, 1000.0, seed=2, **OTHER_MACHINE)
+    decision = case.decide()
+    assert decision.beyond_one_spacing is expected, decision.reason
+
+
+def test_housing_mode_near_the_shaft_mode_is_not_a_confident_wrong_answer():
+    # A heavy shaft brings its mode down next to the housing mode: the coupling compresses the
+    # frequency shift of a long spall towards the short prediction. The decision must then
+    # stay undetermined (or right), never call the long spall short.
+    case = Case(B6205, 60.0, 1200.0, 1000.0, seed=2, shaft_mass_kg=2.5, **OTHER_MACHINE)
+    assert case.decide().beyond_one_spacing is not False
 
 
 def test_healthy_bearing_is_not_flagged(healthy):
