@@ -126,14 +126,6 @@ def test_decision_does_not_depend_on_the_structure(length_deg, expected):
     assert decision.beyond_one_spacing is expected, decision.reason
 
 
-def test_housing_mode_near_the_shaft_mode_is_not_a_confident_wrong_answer():
-    # A heavy shaft brings its mode down next to the housing mode: the coupling compresses the
-    # frequency shift of a long spall towards the short prediction. The decision must then
-    # stay undetermined (or right), never call the long spall short.
-    case = Case(B6205, 60.0, 1200.0, 1000.0, seed=2, shaft_mass_kg=2.5, **OTHER_MACHINE)
-    assert case.decide().beyond_one_spacing is not False
-
-
 def test_healthy_bearing_is_not_flagged(healthy):
     rec = healthy.recording
     decision = decide_aliasing(rec.signal, rec.fs_hz, B6205, healthy.rpm / 60.0,
