@@ -287,6 +287,14 @@ def _segments(y, fs_hz, windows, order):
     return out
 
 
+def _geometric_sum(q, n):
+    """Return sum_{k < n} q^k elementwise (q complex, n whole numbers)."""
+    q = np.asarray(q, dtype=complex)
+    near_one = np.abs(1.0 - q) < 1e-9
+    safe = np.where(near_one, 0.5, q)
+    return np.where(near_one, n + 0.0j, (1.0 - safe ** n) / (1.0 - safe))
+
+
 def _segment_modes(segments, fs_hz, order):
     """
     Joint linear prediction over free-response segments, then modal energies (Prony).
@@ -298,18 +306,35 @@ def _segment_modes(segments, fs_hz, order):
     rhs = [s[order:] for s in segments]
     if not rows:
         return []
-    a, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+    design = np.vstack(rows)
+    normal = design.T @ design
+    try:
+        a = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(order),
+                            design.T @ np.concatenate(rhs))
+    except np.linalg.LinAlgError:
+        return []
     poles = np.roots(np.concatenate(([1.0], -a)))
     upper = [p for p in poles if p.imag > 1e-9]
     if not upper:
         return []
     allp = np.array(upper + [np.conj(p) for p in upper])
-    energy = np.zeros(len(upper))
-    for s in segments:
-        v = allp[None, :] ** np.arange(s.size)[:, None]
-        c, *_ = np.linalg.lstsq(v, s.astype(complex), rcond=None)
-        for k in range(len(upper)):
-            energy[k] += 2.0 * float(np.sum(np.abs(c[k] * v[:, k]) ** 2))
+    # Modal amplitudes per segment by least squares on the modes z^n (Prony), all segments at
+    # once: normal equations G c = V^H s with G_ab = sum_n conj(z_a)^n z_b^n in closed form.
+    lengths = np.array([seg.size for seg in segments])
+    longest = int(lengths.max())
+    padded = np.zeros((len(segments), longest))
+    for i, seg in enumerate(segments):
+        padded[i, :seg.size] = seg
+    powers = allp[None, :] ** np.arange(longest)[:, None]
+    rhs_v = padded @ np.conj(powers)
+    q = np.conj(allp)[:, None] * allp[None, :]
+    gram = _geometric_sum(q[None, :, :], lengths[:, None, None])
+    try:
+        coef = np.linalg.solve(gram, rhs_v[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        return []
+    norms = _geometric_sum(np.abs(allp[None, :]) ** 2, lengths[:, None]).real
+    energy = 2.0 * np.sum(np.abs(coef[:, :len(upper)]) ** 2 * norms[:, :len(upper)], axis=0)
     modes = []
     for k, p in enumerate(upper):
         log_r, arg = math.log(abs(p)), float(np.angle(p))
@@ -376,10 +401,11 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
     ratios = [f[0] for f in found]
     blocks = []
     n = len(gap_windows)
+    block_orders = sorted(options.ar_orders)[len(options.ar_orders) // 2:][:2]
     for k in range(N_BLOCKS):
         part = slice(k * n // N_BLOCKS, (k + 1) * n // N_BLOCKS)
         got = _ratio_once(y, fs_hz, gap_windows[part], rest_windows[part], options,
-                          ratio_floor, options.ar_orders)
+                          ratio_floor, block_orders)
         if got:
             blocks.append(float(np.median([g[0] for g in got])))
     return (float(np.median(ratios)), float(np.median([f[1] for f in found])),
