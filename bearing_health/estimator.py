@@ -52,7 +52,8 @@ class EstimatorOptions:
     defect_angle_from_load_deg: float = 0.0
     max_analysis_s: float = 10.0
     min_passes: int = ev.MIN_PASSES
-    detection_threshold_db: float = det.DETECTION_THRESHOLD_DB + 4.0
+    # 12 dB mean comb height: the healthy CWRU record peaks at 9 dB, faults measured >= 27 dB.
+    detection_threshold_db: float = det.DETECTION_THRESHOLD_DB + 6.0
     default_load_n: float = DEFAULT_LOAD_N
     shaft_mass_kg: float = 1.0
     size_events: bool = True

@@ -100,6 +100,26 @@ def test_cylindrical_roller_bearing(cache):
     assert abs(res.defect_size_mm - 3.0) < 0.5 * abs(res.defect_size_mm_baseline - 3.0)
 
 
+@pytest.mark.parametrize('rpm, load_n', [(1800, 2000), (600, 500), (3000, 5000)])
+def test_healthy_bearing_with_a_sensor_floor_is_ok(rpm, load_n):
+    # A healthy bearing vibrates ~1e-3 m/s^2 (varying compliance); a real accelerometer adds
+    # an absolute floor. Noise relative to that ripple (snr_db) would make the ripple itself
+    # look like a fault to any whitening method, so the floor is absolute here.
+    params = dynamics.SimulationParams(defect=None, shaft_rpm=rpm, radial_load_n=load_n,
+                                       noise_rms_m_s2=0.5, seed=5)
+    res = estimate_recording(dynamics.simulate(params, 1.0), decide_aliasing=False)
+    assert not res.fault_detected, res.message
+    assert res.fault_type == 'none' and res.level == 'OK'
+
+
+def test_faulty_bearing_with_the_same_floor_is_found():
+    params = dynamics.SimulationParams(defect=OuterRaceDefect.from_mm(1.0, 0.3),
+                                       shaft_rpm=1800, radial_load_n=2000,
+                                       noise_rms_m_s2=0.5, seed=5)
+    res = estimate_recording(dynamics.simulate(params, 1.0), decide_aliasing=False)
+    assert res.fault_detected and res.fault_type == 'outer_race'
+
+
 def test_too_few_passes_is_refused():
     rec = _simulate(2.0, 600, 2000)
     n = int(0.15 * rec.fs_hz)  # ~5 passes

@@ -38,6 +38,10 @@ def add_arguments(parser):
                              'spacing, redrawn every revolution')
     parser.add_argument('--snr-db', type=number(-40, 200), default=None,
                         help='add white sensor noise at this signal-to-noise ratio, dB')
+    parser.add_argument('--noise-rms-m-s2', type=number(0, 1e4), default=None,
+                        help='add white sensor noise of this absolute RMS, m/s^2 (an '
+                             'accelerometer floor; use it for healthy bearings, whose own '
+                             'vibration is tiny)')
     parser.add_argument('--measurement-point', choices=('resonator', 'pedestal', 'pedestal_x'),
                         default='resonator', help='output acceleration channel')
     parser.add_argument('--no-gravity', action='store_true', help='switch gravity off')
@@ -71,7 +75,8 @@ def params_from_args(args):
             exit_edge_angle_deg=args.edge_angle_deg)
     return SimulationParams(
         bearing=bearing, defect=defect, shaft_rpm=args.rpm, radial_load_n=args.load_n,
-        slip_fraction=args.slip, fs_hz=args.fs, snr_db=args.snr_db, seed=int(args.seed),
+        slip_fraction=args.slip, fs_hz=args.fs, snr_db=args.snr_db,
+        noise_rms_m_s2=args.noise_rms_m_s2, seed=int(args.seed),
         measurement_point=args.measurement_point, gravity=not args.no_gravity,
         quasi_static_elements=not args.full_model, record_element_forces=args.element_forces)
 

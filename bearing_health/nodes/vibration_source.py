@@ -33,6 +33,12 @@ LIVE_SIMULATION = ('shaft_rpm', 'radial_load_n', 'defect_length_mm', 'defect_dep
                    'defect_angle_deg')
 
 
+# A real accelerometer on a running machine never reads zero: a healthy simulated bearing
+# (~3e-3 m/s^2 RMS) needs an absolute floor, or whitening-based detection reads its
+# varying-compliance ripple as a fault. 0.5 m/s^2 is below the CWRU healthy record's 0.71.
+DEFAULT_NOISE_RMS_M_S2 = 0.5
+
+
 class VibrationSource(Node):
     """Publish simulated or recorded vibration as chunks at real-time pace."""
 
@@ -74,8 +80,11 @@ class VibrationSource(Node):
         self.fs_hz = declare(self, 'fs_hz', 51200.0, 'sample rate, Hz (simulate)', 1000.0,
                              1e6, read_only=True)
         self.snr_db = declare(self, 'snr_db', 0.0,
-                              'added white noise, signal-to-noise dB (0 = no noise)', -40.0,
-                              120.0, read_only=True)
+                              'added white noise, signal-to-noise dB (0 = use '
+                              'noise_rms_m_s2 instead)', -40.0, 120.0, read_only=True)
+        self.noise_rms_m_s2 = declare(self, 'noise_rms_m_s2', DEFAULT_NOISE_RMS_M_S2,
+                                      'sensor and background noise floor, m/s^2 RMS (used '
+                                      'when snr_db is 0; 0 = none)', 0.0, 1e4, read_only=True)
         self.seed = declare(self, 'seed', 0, 'random seed of the simulation', 0, 1 << 31,
                             read_only=True)
         # Relay.
@@ -133,7 +142,9 @@ class VibrationSource(Node):
             defect=self._defect(self.defect_length_mm, self.defect_depth_mm,
                                 self.defect_angle_deg),
             shaft_rpm=self.shaft_rpm, radial_load_n=self.radial_load_n, fs_hz=self.fs_hz,
-            snr_db=self.snr_db or None, seed=self.seed)
+            snr_db=self.snr_db or None,
+            noise_rms_m_s2=None if self.snr_db else (self.noise_rms_m_s2 or None),
+            seed=self.seed)
         simulator = Simulator(params)
         self.get_logger().info(
             f'simulating {self.bearing.name} at {self.shaft_rpm:g} rpm, '
