@@ -21,13 +21,15 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    rest window of a short spall no element is over it, so the impact-band envelope, averaged
    synchronously on the exits, must be flat there; in a long spall the element that entered
    in the gap is still inside it and may land on the floor or strike roughness, which shows
-   as a synchronous burst in the rest window. The feature is the peak-to-floor ratio of that
-   average in the rest window (a ratio within one band: transfer-function free). It is
-   one-sided: its presence says "beyond", its absence says nothing.
+   as a synchronous burst in the rest window. The feature is the largest rise of that average
+   over its running minimum in the rest window (a ratio within one band: transfer-function
+   free; the exit's ring-down only decays). It is one-sided: its presence says "beyond", its
+   absence says nothing.
 
 The decision is ``None`` (undetermined) with a reason whenever the evidence is weak: too few
-passes, windows shorter than about one period of the mode, no stiffness modulation seen, or a
-measured ratio between the two predictions.
+passes, stiffness windows shorter than ``min_cycles`` (2.5) periods of the mode, no stiffness
+modulation seen, or a measured ratio between the two predictions (confidence below
+``min_confidence``).
 """
 
 from dataclasses import dataclass, replace
@@ -35,7 +37,8 @@ import math
 
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
 from bearing_health.defect import OuterRaceDefect
-from bearing_health.errors import ParameterError, require_range, SignalError
+from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
+                                   SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
 from bearing_health.signal import check_signal, squared_envelope
 import numpy as np
@@ -45,6 +48,7 @@ LOW_BAND_EDGE_HZ = 60.0
 N_BLOCKS = 5
 MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
+MAX_PAIR_DAMPING = 0.25
 
 
 @dataclass(frozen=True)
@@ -353,6 +357,11 @@ def _truncate(windows, length_s):
     return [(a, min(b, a + length_s)) for a, b in windows]
 
 
+def _has_mode(modes, freq_hz, min_energy, tolerance=0.04):
+    """Whether ``modes`` hold one within +-tolerance of ``freq_hz`` with at least that energy."""
+    return any(abs(m[0] / freq_hz - 1.0) < tolerance and m[2] >= min_energy for m in modes)
+
+
 def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, orders):
     """
     Pair the rest-state mode with its gap-state counterpart, per order.
@@ -370,10 +379,17 @@ def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, order
         candidates = sorted((m for m in rest_modes if band_lo <= m[0] <= band_hi
                              and -0.02 <= m[1] <= MAX_DAMPING), key=lambda m: -m[2])
         for rest in candidates:
-            gap = _dominant(gap_modes, ratio_floor * rest[0], MAX_PAIR_RATIO * rest[0])
-            if gap is not None:
-                out.append((gap[0] / rest[0], rest[0], gap[0]))
-                break
+            gap = _dominant(gap_modes, ratio_floor * rest[0], MAX_PAIR_RATIO * rest[0],
+                            MAX_PAIR_DAMPING)
+            if gap is None or rest[1] > MAX_PAIR_DAMPING:
+                continue
+            # A shifted mode, not two modes present in both states (noise and filter poles
+            # are): the rest frequency must be (nearly) absent from the gap and vice versa.
+            if (_has_mode(gap_modes, rest[0], 0.5 * gap[2])
+                    or _has_mode(rest_modes, gap[0], 0.5 * rest[2])):
+                continue
+            out.append((gap[0] / rest[0], rest[0], gap[0]))
+            break
     return out
 
 
@@ -516,6 +532,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         x = check_signal(signal, fs_hz)
     except SignalError as exc:
         return AliasingDecision(None, 0.0, evidence, f'signal rejected: {exc}')
+    if 0.4 * fs_hz <= 2.0 * opt.mode_band_hz[0]:
+        return AliasingDecision(None, 0.0, evidence,
+                                f'sample rate {fs_hz:g} Hz too low for the shaft-mode band '
+                                f'(needs > {5.0 * opt.mode_band_hz[0]:g} Hz)')
     x = x - x.mean()
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     period_s = 1.0 / fault_frequencies(bearing, shaft_hz).bpfo_hz
@@ -524,6 +544,14 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     if exit_times_s is None:
         exit_times_s = _find_exits(x, fs_hz, period_s, band_hz)
         evidence['events'] = 'located here'
+        steps = np.diff(exit_times_s) / period_s
+        periodic = (float(np.mean(np.abs(steps - np.round(steps)) < 0.15 * np.maximum(
+            np.round(steps), 1.0))) if steps.size else 0.0)
+        evidence['impact_train_periodic_fraction'] = periodic
+        if periodic < 0.6:
+            return AliasingDecision(None, 0.0, evidence,
+                                    f'no periodic impact train at the pass period '
+                                    f'({100.0 * periodic:.0f} % of the intervals)')
         # Own timing is coarser: keep the windows clear of the events by a margin.
         margin_s = min(5e-4, 0.1 * gap_s)
     else:
@@ -541,8 +569,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     try:
         r_short, r_long, states = predicted_frequency_ratios(
             bearing, load_n, short_angle, opt.defect_centre_angle_rad, opt.defect_depth_m)
-    except ParameterError as exc:
-        return AliasingDecision(None, 0.0, evidence, f'no prediction: {exc}')
+    except BearingHealthError as exc:
+        return AliasingDecision(None, 0.0, evidence, f'no quasi-static prediction: {exc}')
     evidence.update(states)
     evidence['freq_ratio_short'] = r_short
     evidence['freq_ratio_long'] = r_long
@@ -551,7 +579,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
 
     # Feature 2: burst in the rest window (one-sided evidence for "beyond").
     guard_s = max(2e-4, half_width / omega_c)
-    burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s, opt.burst_threshold)
+    try:
+        burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s, opt.burst_threshold)
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+        burst = None
     evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]
     evidence['rest_burst_threshold'] = opt.burst_threshold if burst is None else burst[1]
 
@@ -563,7 +594,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     gap_len = float(np.median([b - a for a, b in gap_windows]))
     rest_len = float(np.median([b - a for a, b in rest_windows]))
     ratio_floor = max(0.3, 0.6 * r_long)
-    measured = _frequency_ratio(y, fd, gap_windows, rest_windows, opt, ratio_floor)
+    try:
+        measured = _frequency_ratio(y, fd, gap_windows, rest_windows, opt, ratio_floor)
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+        measured = None
     freq_score = None
     freq_note = ''
     if measured is None:

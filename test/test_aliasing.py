@@ -133,6 +133,18 @@ def test_healthy_bearing_is_not_flagged(healthy):
     assert decision.beyond_one_spacing is not True, decision.reason
 
 
+@pytest.mark.parametrize('fs_hz', [12000.0, 48000.0])
+def test_noise_is_never_called_beyond(fs_hz):
+    # White noise with a made-up event train: its AR poles exist in both windows alike, so no
+    # shifted shaft mode may be reported; without events there is no impact train at all.
+    x = np.random.default_rng(7).normal(size=int(fs_hz))
+    exits = np.arange(0.01, 0.95, 1.0 / 107.3)
+    given = decide_aliasing(x, fs_hz, B6205, 29.95, 1000.0, 0.3, exit_times_s=exits)
+    assert given.beyond_one_spacing is None, given.reason
+    own = decide_aliasing(x, fs_hz, B6205, 29.95, 1000.0, 0.3)
+    assert own.beyond_one_spacing is None, own.reason
+
+
 def test_evidence_is_plain(cases):
     decision = cases['long'].decide()
     for key, value in decision.evidence.items():
