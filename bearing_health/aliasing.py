@@ -210,11 +210,18 @@ def predicted_frequency_ratios(bearing, load_n, defect_angle_rad, centre_rad=0.0
     ratios = []
     for m, angle in ((0, defect_angle_rad), (1, defect_angle_rad + phi)):
         states = _state_stiffness(bearing, load_n, angle, centre_rad, depth_m, steps)
+        name = 'long' if m else 'short'
+        if m == 0 and 1 not in states and 0 in states:
+            # A spall narrower than the footprint: the element bridges it and is never
+            # unloaded, so the gap barely changes the stiffness (ratio ~1).
+            out['k_rest_short_n_per_m'] = out['k_gap_short_n_per_m'] = states[0]
+            ratios.append(1.0)
+            continue
         if m not in states or m + 1 not in states:
             raise ParameterError('defect_angle_rad', defect_angle_rad,
-                                 'too short for an unloaded element in the quasi-static model')
-        out[f'k_rest_{"long" if m else "short"}_n_per_m'] = states[m]
-        out[f'k_gap_{"long" if m else "short"}_n_per_m'] = states[m + 1]
+                                 'gives no unloaded-element state in the quasi-static model')
+        out[f'k_rest_{name}_n_per_m'] = states[m]
+        out[f'k_gap_{name}_n_per_m'] = states[m + 1]
         ratios.append(math.sqrt(states[m + 1] / states[m]))
     return ratios[0], ratios[1], out
 
@@ -638,7 +645,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
         elif sep < 0.03:
             freq_note = 'the two hypotheses predict the same frequency ratio'
-        elif lr_m > 0.5 * lr_s:
+        elif lr_m > 0.5 * lr_s and lr_s < -0.02:
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
                          f'predicted shift)')
         elif lr_m < 1.6 * lr_l:
