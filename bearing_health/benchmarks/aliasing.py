@@ -70,6 +70,18 @@ def _summary(label, rows):
 
 
 def _separation(rows):
+    _ratio_separation(rows, 'all cases')
+    resolved = [r for r in rows if r['cycles'] >= 2.5]
+    _ratio_separation(resolved, 'windows >= 2.5 mode periods')
+    fires_long = [r['burst'] >= r['burst_thr'] for r in rows if r['long']]
+    burst_short = [r['burst'] for r in rows if not r['long'] and np.isfinite(r['burst'])]
+    if fires_long:
+        print(f'    rest-window burst: fires in {100.0 * np.mean(fires_long):.0f} % of the longer '
+              f'cases; largest value in shorter cases {max(burst_short, default=math.nan):.2f} '
+              f'(threshold >= {min(r["burst_thr"] for r in rows):.2f})')
+
+
+def _ratio_separation(rows, label):
     def stats(values):
         v = np.array([x for x in values if np.isfinite(x)])
         return (float(np.mean(v)), float(np.std(v)), v.size) if v.size else (math.nan,) * 3
@@ -79,17 +91,10 @@ def _separation(rows):
     pred_l = stats(math.log(r['pred_long']) for r in rows)
     pooled = math.sqrt(0.5 * (short[1] ** 2 + long_[1] ** 2))
     d_prime = abs(short[0] - long_[0]) / pooled if pooled > 0 else math.nan
-    print(f'    frequency ratio f_gap/f_rest measured: shorter {math.exp(short[0]):.3f} '
+    print(f'    frequency ratio f_gap/f_rest ({label}): shorter {math.exp(short[0]):.3f} '
           f'(log sd {short[1]:.3f}, n={short[2]}), longer {math.exp(long_[0]):.3f} '
-          f'(log sd {long_[1]:.3f}, n={long_[2]}); d-prime = {d_prime:.1f}')
-    print(f'    predicted (quasi-static): shorter {math.exp(pred_s[0]):.3f}, longer '
-          f'{math.exp(pred_l[0]):.3f}')
-    fires_long = [r['burst'] >= r['burst_thr'] for r in rows if r['long']]
-    burst_short = [r['burst'] for r in rows if not r['long'] and np.isfinite(r['burst'])]
-    if fires_long:
-        print(f'    rest-window burst: fires in {100.0 * np.mean(fires_long):.0f} % of the longer '
-              f'cases; largest value in shorter cases {max(burst_short, default=math.nan):.2f} '
-              f'(threshold >= {min(r["burst_thr"] for r in rows):.2f})')
+          f'(log sd {long_[1]:.3f}, n={long_[2]}); d-prime = {d_prime:.1f}; predicted '
+          f'{math.exp(pred_s[0]):.3f} / {math.exp(pred_l[0]):.3f}')
 
 
 def _row(bearing, length_deg, decision):
@@ -100,7 +105,8 @@ def _row(bearing, length_deg, decision):
             'pred_short': ev.get('freq_ratio_short', math.nan),
             'pred_long': ev.get('freq_ratio_long', math.nan),
             'burst': ev.get('rest_burst_ratio', math.nan),
-            'burst_thr': ev.get('rest_burst_threshold', math.inf)}
+            'burst_thr': ev.get('rest_burst_threshold', math.inf),
+            'cycles': min(ev.get('gap_window_cycles', 0.0), ev.get('rest_window_cycles', 0.0))}
 
 
 def run(args):
