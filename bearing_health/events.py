@@ -13,7 +13,9 @@ average, sqrt(N) noise gain) gives the exit marker as the ONSET of the re-stress
 first corner contact, bridging the quiet gaps of the multi-contact burst (Singh et al. 2014:
 the re-stress gives a burst of several short impulses). (3) The entry is searched in the
 window before the exit (less than one pass period) in the complex ensemble average of the
-low band, as the onset of the strongest low-frequency de-stress transient: the marker is the
+low band, as the onset of the strongest low-frequency de-stress transient, leaving out what the
+exit burst itself spreads ahead through the zero-phase band (its kernel envelope) and the
+previous pass's tail at the window's start: the marker is the
 de-stress ONSET (the element centre crossing the entry edge; checked against the simulator's
 truth). (4) Per pass, both events are refined by cross-correlation with the ensemble
 templates; the spread of the per-pass gaps (1.4826 MAD) gives the timing uncertainty.
@@ -49,7 +51,9 @@ class EventOptions:
     -10 %): a method constant, not a per-case fit. ``exit_lead_correction``: the same for
     the exit onset (0: off; on the simulator the first corner contact is noise-limited and
     the full lead overcorrects; on a clean single impulse it removes ~0.1 ms).
-    ``min_gap_samples``: shortest gap that the sample rate resolves.
+    ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
+    far (power ratio) low-band activity before the exit must exceed what the exit burst itself
+    puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
     """
 
     max_gap_fraction: float = 0.9
@@ -68,6 +72,7 @@ class EventOptions:
     entry_peak_fraction: float = 0.2
     min_gap_samples: float = 3.0
     min_passes: int = MIN_PASSES
+    leakage_factor: float = 10.0
 
 
 @dataclass
@@ -201,15 +206,41 @@ def _burst_onset(energy, start, stop, level, max_quiet_n):
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
     """Return the samples from where the band kernel's squared envelope reaches a fraction."""
     size = min(n, 1 << 12)
-    kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
-                                           0.25)) ** 2
-    kernel = np.roll(kernel, size // 2)
+    kernel = _band_kernel(size, fs_hz, band_hz)
     peak = size // 2
-    level = float(np.clip(fraction, 1e-6, 1.0)) * kernel[peak]
+    level = float(np.clip(fraction, 1e-6, 1.0))
     i = peak
     while i > 0 and kernel[i - 1] >= level:
         i -= 1
     return float(peak - _crossing(kernel, i, level)) if i > 0 else 0.0
+
+
+def _band_kernel(size, fs_hz, band_hz, taper=0.25):
+    """Return the band kernel's squared envelope (peak 1 at index ``size // 2``)."""
+    kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
+                                           taper)) ** 2
+    kernel = np.roll(kernel, size // 2)
+    return kernel / kernel[size // 2]
+
+
+def _exit_leakage(power, start, stop, exit_first, n, fs_hz, band_hz):
+    """
+    Return the band power the exit burst alone puts on ``power[start:stop]`` (before the exit).
+
+    The burst (``power[exit_first:]``) seen through a zero-phase band reaches ahead of its onset
+    by the band kernel's envelope: the bound is the largest burst sample times the kernel at
+    the lag (coherent sums of a few samples stay within a small factor of it).
+    """
+    span = power.size - exit_first
+    if span <= 0 or stop <= start:
+        return np.zeros(max(stop - start, 0))
+    size = int(min(1 << int(math.ceil(math.log2(2 * power.size + 2))), max(n, 64)))
+    kernel = _band_kernel(size, fs_hz, band_hz)
+    mid = size // 2
+    lags = np.arange(start, stop)[:, None] - np.arange(exit_first, power.size)[None, :]
+    inside = np.abs(lags) < mid
+    weights = np.where(inside, kernel[np.clip(mid + lags, 0, size - 1)], 0.0)
+    return (weights * power[exit_first:][None, :]).max(axis=1)
 
 
 def _noise_power(values):
@@ -358,7 +389,19 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                           'sample rate to time')
     noise_lo = _noise_power(p_lo[start:stop])
     region = p_lo[start:stop]
-    strongest = start + int(np.argmax(region))
+    # The exit impact has low-band content too, and the zero-phase band spreads it AHEAD of
+    # the exit by the band kernel's own (acausal) envelope: low-band activity before the exit
+    # that the exit's leakage explains is no de-stress candidate.
+    leak = _exit_leakage(p_lo, start, stop, int(math.floor(exit_i)), n, fs_hz, entry_band)
+    own = region > opt.leakage_factor * leak
+    # Nor is the previous pass's burst, which may still ring at the window's start: the
+    # candidates follow the first quiet sample (the intact rolling between the passes).
+    quiet = np.flatnonzero(region < opt.onset_level * noise_lo)
+    own[:int(quiet[0]) if quiet.size else 0] = False
+    if not np.any(own & (region > opt.entry_threshold * noise_lo)):
+        # A short gap: the de-stress lies inside the exit's leakage (no separate candidate).
+        own[:] = True
+    strongest = start + int(np.argmax(np.where(own, region, 0.0)))
     entry_snr = float(p_lo[strongest] / noise_lo)
     # The entry is the EARLIEST strong low-band transient before the exit (the de-stress
     # response rings on until the exit): the first local maximum that is significant and of
@@ -369,7 +412,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     connected = int(_burst_onset(p_lo, start, stop, opt.onset_level * noise_lo,
                                  max(2, int(round(pivot_s * fs_hz)))))
     peaks, _ = sps.find_peaks(region)
-    peaks = peaks[(region[peaks] >= floor) & (peaks >= connected - start - 1)]
+    peaks = peaks[(region[peaks] >= floor) & own[peaks] & (peaks >= connected - start - 1)]
     if peaks.size:
         strongest = start + int(peaks[0])
     if entry_snr < opt.entry_threshold:
