@@ -44,13 +44,17 @@ class EventOptions:
     gap bridged inside the exit burst (1.5 pivot_s); None: 0.3 ms. ``exit_threshold`` and
     ``entry_threshold``: detection levels in noise powers of the ensemble; ``onset_level``:
     the level (noise powers) where an event's onset is read, or ``onset_fraction`` of the
-    entry transient's first peak when higher. ``lead_correction``: share of the entry band's
-    acausal kernel lead (zero-phase band) added back to the entry onset: 0 leaves the onset
-    early by the band's skirt, 1 ignores the de-stress response's own finite rise; 0.25 gave
-    no mean gap bias over a 1-4 mm, 600-3000 rpm, 0.5-5 kN simulated grid (0: +10 %, 0.5:
-    -10 %): a method constant, not a per-case fit. ``exit_lead_correction``: the same for
-    the exit onset (0: off; on the simulator the first corner contact is noise-limited and
-    the full lead overcorrects; on a clean single impulse it removes ~0.1 ms).
+    entry transient's first peak when higher: 0.25 (half amplitude) is the midpoint of the
+    transient's leading edge, which a zero-phase band leaves in place (it spreads the edge
+    symmetrically about the onset), so no lead correction is needed. ``lead_correction``:
+    share of the entry band's acausal kernel lead added back to the entry onset (0: off; an
+    onset read near the noise would need the full impulse lead, 1). ``entry_peak_fraction``:
+    the entry transient is the earliest low-band peak at least this share of the strongest
+    de-stress candidate (the de-stress onset can be weaker than the free-flight or inner-ring
+    response that follows it at low speed and high load). ``exit_lead_correction``: the same
+    as ``lead_correction`` for the exit onset (0: off; on the simulator the first corner
+    contact is noise-limited and the full lead overcorrects; on a clean single impulse it
+    removes ~0.1 ms).
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
@@ -64,12 +68,12 @@ class EventOptions:
     exit_threshold: float = 12.0
     entry_threshold: float = 25.0
     onset_level: float = 4.0
-    onset_fraction: float = 0.1
-    lead_correction: float = 0.25
+    onset_fraction: float = 0.25
+    lead_correction: float = 0.0
     entry_bridge: float = 0.5
     exit_lead_correction: float = 0.0
     low_band_cycles: float = 2.0
-    entry_peak_fraction: float = 0.2
+    entry_peak_fraction: float = 0.1
     min_gap_samples: float = 3.0
     min_passes: int = MIN_PASSES
     leakage_factor: float = 10.0
@@ -393,14 +397,15 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # the exit by the band kernel's own (acausal) envelope: low-band activity before the exit
     # that the exit's leakage explains is no de-stress candidate.
     leak = _exit_leakage(p_lo, start, stop, int(math.floor(exit_i)), n, fs_hz, entry_band)
-    own = region > opt.leakage_factor * leak
     # Nor is the previous pass's burst, which may still ring at the window's start: the
     # candidates follow the first quiet sample (the intact rolling between the passes).
     quiet = np.flatnonzero(region < opt.onset_level * noise_lo)
-    own[:int(quiet[0]) if quiet.size else 0] = False
+    after = np.arange(region.size) >= (int(quiet[0]) if quiet.size else 0)
+    own = after & (region > opt.leakage_factor * leak)
     if not np.any(own & (region > opt.entry_threshold * noise_lo)):
         # A short gap: the de-stress lies inside the exit's leakage (no separate candidate).
-        own[:] = True
+        own = after if np.any(after & (region > opt.entry_threshold * noise_lo)) else \
+            np.ones(region.size, dtype=bool)
     strongest = start + int(np.argmax(np.where(own, region, 0.0)))
     entry_snr = float(p_lo[strongest] / noise_lo)
     # The entry is the EARLIEST strong low-band transient before the exit (the de-stress
@@ -412,19 +417,22 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     connected = int(_burst_onset(p_lo, start, stop, opt.onset_level * noise_lo,
                                  max(2, int(round(pivot_s * fs_hz)))))
     peaks, _ = sps.find_peaks(region)
-    peaks = peaks[(region[peaks] >= floor) & own[peaks] & (peaks >= connected - start - 1)]
+    # (Never later than the strongest candidate: a long spall's de-stress can stand alone,
+    # before a quiet flight and a floor contact that are connected to the exit.)
+    peaks = peaks[(region[peaks] >= floor) & own[peaks] & (peaks >= connected - start - 1)
+                  & (peaks <= strongest - start)]
     if peaks.size:
         strongest = start + int(peaks[0])
     if entry_snr < opt.entry_threshold:
         raise SignalError(f'no entry (de-stress) event stands out before the exit impacts '
                           f'(strongest {10 * math.log10(entry_snr):.1f} dB above the noise)')
-    # Onset of the de-stress transient: walk back from its strongest point (bridging dips
-    # shorter than the pivot) to where it leaves the noise.
+    # Onset of the de-stress transient: walk back from its first peak (bridging dips shorter
+    # than the pivot) to the midpoint of its leading edge (half amplitude).
     entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])
     entry_i = _burst_onset(p_lo, start, strongest + 1, entry_level,
                            max(1, int(round(opt.entry_bridge * pivot_s * fs_hz))))
     # A zero-phase band spreads a transient ahead of its onset by the lead of the band's own
-    # (acausal) kernel at the same relative level: add that lead back.
+    # (acausal) kernel at the same relative level (optional: at the edge midpoint it is nil).
     entry_i += opt.lead_correction * _kernel_lead_n(n, fs_hz, entry_band,
                                                     entry_level / p_lo[strongest])
     ensemble_gap_n = exit_i - entry_i
