@@ -52,9 +52,8 @@ class EventOptions:
     the entry transient is the earliest low-band peak at least this share of the strongest
     de-stress candidate (the de-stress onset can be weaker than the free-flight or inner-ring
     response that follows it at low speed and high load). ``exit_lead_correction``: the same
-    as ``lead_correction`` for the exit onset (0: off; on the simulator the first corner
-    contact is noise-limited and the full lead overcorrects; on a clean single impulse it
-    removes ~0.1 ms).
+    for the exit onset, read at a low threshold: the re-stress is abrupt (an impulse rises at
+    once), so the full kernel lead at the threshold's relative level is added back (1).
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
@@ -71,7 +70,7 @@ class EventOptions:
     onset_fraction: float = 0.25
     lead_correction: float = 0.0
     entry_bridge: float = 0.5
-    exit_lead_correction: float = 0.0
+    exit_lead_correction: float = 1.0
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.1
     min_gap_samples: float = 3.0
