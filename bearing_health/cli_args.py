@@ -3,6 +3,7 @@
 import argparse
 
 from bearing_health import bearing as bearing_module
+from bearing_health.bearing import preset
 from bearing_health.errors import describe_range
 
 
@@ -72,3 +73,31 @@ def bearing_from_args(args):
         fields['name'] = 'custom'
         fields['source'] = 'command-line geometry'
     return bearing_module.BearingGeometry(**fields)
+
+
+def add_recording_arguments(parser):
+    """Declare the options that describe a recording (estimate, report and trend share them)."""
+    parser.add_argument('--bearing', default=None,
+                        help="bearing preset (6205, 6203, nu209); default: the file's, else 6205")
+    parser.add_argument('--rpm', type=number(0, 120000, low_inclusive=False), default=None,
+                        help="shaft speed, rpm (default: the file's, else estimated)")
+    parser.add_argument('--load-n', type=number(0, 1e7, low_inclusive=False), default=None,
+                        help="radial load, newtons (default: the file's, else 1000 N assumed)")
+    parser.add_argument('--fs', type=number(0, 1e8, low_inclusive=False), default=None,
+                        help='sample rate, hertz (overrides the file)')
+    parser.add_argument('--channel', default=None,
+                        help='channel: DE/FE/BA (CWRU), CSV column, WAV index or bag topic')
+    parser.add_argument('--depth-mm', type=number(0, 50, low_inclusive=False), default=None,
+                        help='known spall depth, mm (caps the element drop)')
+
+
+def estimate_arguments(args):
+    """Return the ``estimate_recording`` keyword arguments the input options give."""
+    options = {
+        'bearing': preset(args.bearing) if args.bearing else None,
+        'shaft_hz': None if args.rpm is None else args.rpm / 60.0,
+        'load_n': args.load_n,
+    }
+    if args.depth_mm is not None:
+        options['depth_mm'] = args.depth_mm
+    return options

@@ -3,8 +3,7 @@
 import json
 
 from bearing_health import sources
-from bearing_health.bearing import preset
-from bearing_health.cli_args import number
+from bearing_health.cli_args import add_recording_arguments, estimate_arguments
 from bearing_health.estimator import estimate_recording
 
 NAME = 'estimate'
@@ -15,31 +14,14 @@ HELP = ('detect a bearing fault in a vibration recording (.npz, .wav, .csv, CWRU
 def add_arguments(parser):
     """Declare the options."""
     parser.add_argument('input', help='recording file or bag directory')
-    parser.add_argument('--bearing', default=None,
-                        help="bearing preset (6205, 6203, nu209); default: the file's, else 6205")
-    parser.add_argument('--rpm', type=number(0, 120000, low_inclusive=False), default=None,
-                        help="shaft speed, rpm (default: the file's, else estimated)")
-    parser.add_argument('--load-n', type=number(0, 1e7, low_inclusive=False), default=None,
-                        help="radial load, newtons (default: the file's, else 1000 N assumed)")
-    parser.add_argument('--fs', type=number(0, 1e8, low_inclusive=False), default=None,
-                        help='sample rate, hertz (overrides the file)')
-    parser.add_argument('--channel', default=None,
-                        help='channel: DE/FE/BA (CWRU), CSV column, WAV index or bag topic')
-    parser.add_argument('--depth-mm', type=number(0, 50, low_inclusive=False), default=None,
-                        help='known spall depth, mm (caps the element drop)')
+    add_recording_arguments(parser)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
 def run(args):
     """Read the input, estimate, print."""
     recording = sources.read_input(args.input, channel=args.channel, fs_hz=args.fs)
-    bearing = preset(args.bearing) if args.bearing else None
-    options = {}
-    if args.depth_mm is not None:
-        options['depth_mm'] = args.depth_mm
-    result = estimate_recording(recording, bearing=bearing,
-                                shaft_hz=None if args.rpm is None else args.rpm / 60.0,
-                                load_n=args.load_n, **options)
+    result = estimate_recording(recording, **estimate_arguments(args))
     data = result.to_dict()
     if args.json:
         print(json.dumps(data))

@@ -2,8 +2,7 @@
 
 from pathlib import Path
 
-from bearing_health.cli_args import number
-from bearing_health.commands.report import add_input_arguments, estimate_arguments
+from bearing_health.cli_args import add_recording_arguments, estimate_arguments, number
 from bearing_health.errors import InputFormatError
 
 NAME = 'trend'
@@ -24,7 +23,8 @@ def add_arguments(parser):
                         default=trend.DEFAULT_ERROR_SIZE_MM, help='error threshold, mm')
     parser.add_argument('--topic', default=None,
                         help='diagnostics topic in the bag (default: every DiagnosticArray topic)')
-    add_input_arguments(parser)
+    add_recording_arguments(parser)
+    parser.add_argument('--quiet', action='store_true', help='no progress bar on stderr')
 
 
 def run(args):
