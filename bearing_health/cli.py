@@ -8,6 +8,7 @@ Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -65,6 +66,10 @@ def main(argv=None):
         return USAGE_ERROR
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`): not an error of ours, and no traceback.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == '__main__':
