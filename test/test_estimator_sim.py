@@ -54,8 +54,9 @@ def test_simulator_truth_is_physical(cache, case):
 
 
 # (length mm, rpm, load N, tolerance): the issue asks for 10 %; where a case misses it the
-# tolerance is what is achieved (measured +15 % and +19 %, 15 dB SNR; see the report).
-@pytest.mark.parametrize('case', [(2.0, 1800, 2000, 0.10), (3.0, 3000, 5000, 0.20),
+# tolerance is what is achieved (measured +13 % and +24 %, 15 dB SNR: a short gap at high
+# speed; see the report).
+@pytest.mark.parametrize('case', [(2.0, 1800, 2000, 0.10), (3.0, 3000, 5000, 0.15),
                                   (4.0, 1200, 1000, 0.10), (1.0, 1800, 500, 0.25)])
 def test_corrected_size_within_ten_percent(cache, case):
     _, res = _result(cache, *case[:3])
@@ -72,11 +73,11 @@ def test_corrected_method_less_biased_across_speed(cache):
         _, res = _result(cache, 2.0, rpm, 2000)
         corr.append(res.defect_size_mm / 2.0 - 1.0)
         base.append(res.defect_size_mm_baseline / 2.0 - 1.0)
-    # At every speed the corrected size is far less biased than the baseline. (The spread of
-    # the corrected bias over speed is NOT yet below the baseline's: measured 14.5 % vs 10.4 %
-    # here, the 600 rpm case being ~13 % short; see the report.)
+    # At every speed the corrected size is far less biased than the baseline, and its bias
+    # varies less over speed (measured +5/+8/+8 % vs -38/-35/-35 %: spread 3.2 % vs 3.4 %).
     assert np.all(np.abs(corr) < 0.5 * np.abs(base))
-    assert np.max(np.abs(corr)) < 0.15
+    assert np.max(np.abs(corr)) < 0.10
+    assert np.ptp(corr) < np.ptp(base)
 
 
 def test_evidence_carries_the_detected_events(cache):
@@ -94,9 +95,8 @@ def test_evidence_carries_the_detected_events(cache):
 def test_cylindrical_roller_bearing(cache):
     rec, res = _result(cache, 3.0, 1000, 10000, bearing='nu209')
     assert res.fault_detected and res.fault_type == 'outer_race'
-    # Measured -12 % (the issue asks 10 %): the path model fed the simulator's true timing gives
-    # -3 %, the detected nu209 gap is ~8 % short (see the report).
-    assert res.defect_size_mm == pytest.approx(3.0, rel=0.15)
+    # Measured +1.6 % (the issue asks 10 %).
+    assert res.defect_size_mm == pytest.approx(3.0, rel=0.10)
     assert abs(res.defect_size_mm - 3.0) < 0.5 * abs(res.defect_size_mm_baseline - 3.0)
 
 
@@ -140,8 +140,8 @@ def test_grid_accuracy():
         base.append(res.defect_size_mm_baseline / length - 1.0)
     errors = np.abs(np.array(errors))
     assert np.all(np.isfinite(errors))
-    # Measured (report): MAE 12.8 %, 62 % of the cases within 10 % (baseline MAE 43 %); the
-    # issue asks for all within 10 % (unmet: 600 rpm / 5 kN and short gaps at 3000 rpm).
-    assert np.mean(errors) < 0.14
-    assert np.mean(errors < 0.10) > 0.55
-    assert np.mean(errors) < 0.35 * np.mean(np.abs(base))
+    # Measured (report): MAE 7.0 %, 75 % of the cases within 10 % (baseline MAE 39 %), worst
+    # +31 %; the issue asks for all within 10 % (unmet: short gaps at 3000 rpm).
+    assert np.mean(errors) < 0.08
+    assert np.mean(errors < 0.10) > 0.70
+    assert np.mean(errors) < 0.25 * np.mean(np.abs(base))
