@@ -30,9 +30,9 @@ STARTING_UP = 'Node starting up'
 # Estimate keys copied into KeyValues, in this order (units are in the names).
 ESTIMATE_KEYS = (
     'fault_detected', 'fault_type', 'defect_size_mm', 'uncertainty_mm',
-    'defect_size_mm_baseline', 'beyond_one_spacing', 'detection_confidence', 'shaft_hz',
-    'bpfo_hz', 'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg',
-    'element_spacing_deg')
+    'defect_size_mm_baseline', 'beyond_one_spacing', 'one_spacing_decided',
+    'defect_size_mm_corrected_long', 'detection_confidence', 'shaft_hz', 'bpfo_hz',
+    'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg', 'element_spacing_deg')
 STREAM_KEYS = ('chunks_received', 'chunks_used', 'chunks_lost', 'gaps', 'duplicates',
                'out_of_order', 'fs_changes', 'restarts', 'malformed')
 

@@ -16,6 +16,7 @@ from bearing_health import detection as det
 from bearing_health import events as ev
 from bearing_health import signal as sig
 from bearing_health import sizing
+from bearing_health.aliasing import decide_aliasing
 from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
 from bearing_health.errors import BearingHealthError, ParameterError, SignalError
 import numpy as np
@@ -281,6 +282,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                              if isinstance(v, (bool, int, float, str))}
     else:
         aliasing, alias_note = (False, float('nan')), 'one-spacing decision not run'
+        alias_evidence = {'decided': False}
+    result.extra['one_spacing_decided'] = bool(alias_evidence.get('decided', False))
     if 2.0 / pivot_s > 0.45 * fs:
         notes.append(f'the sample rate limits the entry band to {events.entry_band_hz[1]:.0f} '
                      f'Hz (the de-stress needs ~{2.0 / pivot_s:.0f} Hz): event timing coarse')
@@ -321,6 +324,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     notes.append(f'size {result.defect_size_mm:.2f} +- {result.uncertainty_mm:.2f} mm '
                  f'(baseline {result.defect_size_mm_baseline:.2f} mm) from '
                  f'{events.passes_used} passes')
+    if not result.extra['one_spacing_decided']:
+        notes.append(f'if longer than one element spacing it would be '
+                     f'{size.corrected_unaliased_m * 1e3:.2f} mm')
     result.message = '; '.join(notes)
     return result
 
@@ -329,23 +335,20 @@ def _aliasing(x, fs, bearing, shaft_hz, load_n, events):
     """
     Return ``((beyond_one_spacing, confidence), note, evidence)``: the one-spacing decision.
 
-    Uses :func:`bearing_health.aliasing.decide_aliasing` (physics.md D5) when that module is
-    available; without it the defect is taken as within one spacing (timing alone cannot
-    tell) and said so.
+    Uses :func:`bearing_health.aliasing.decide_aliasing` (physics.md D5). When it cannot
+    decide, the defect is taken as within one spacing (timing alone cannot tell), the message
+    says so and gives the size it would have if longer.
     """
-    try:
-        from bearing_health import aliasing as alias_mod
-        decide = alias_mod.decide_aliasing
-    except (ImportError, AttributeError):
-        return ((False, float('nan')), 'one-spacing decision unavailable: within one spacing '
-                'assumed', {})
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
-        decision = decide(x, fs, bearing, shaft_hz, load_n, gap_angle,
-                          exit_times_s=events.exit_times_s, entry_times_s=events.entry_times_s)
+        decision = decide_aliasing(x, fs, bearing, shaft_hz, load_n, gap_angle,
+                                   exit_times_s=events.exit_times_s,
+                                   entry_times_s=events.entry_times_s)
     except BearingHealthError as error:
-        return (False, float('nan')), f'one-spacing decision failed ({error}): within assumed', {}
-    evidence = dict(getattr(decision, 'evidence', {}) or {})
+        return ((False, float('nan')), f'one-spacing decision failed ({error}): within one '
+                'spacing assumed', {'decided': False})
+    evidence = dict(decision.evidence or {})
+    evidence['decided'] = decision.beyond_one_spacing is not None
     note = ''
     if decision.beyond_one_spacing is None:
         note = ('one-spacing decision undecided'

@@ -145,3 +145,14 @@ def test_grid_accuracy():
     assert np.mean(errors) < 0.08
     assert np.mean(errors < 0.10) > 0.70
     assert np.mean(errors) < 0.25 * np.mean(np.abs(base))
+
+
+def test_an_undecided_spacing_says_so_and_gives_the_longer_size(cache):
+    _, res = _result(cache, 2.0, 1800, 2000)
+    out = res.to_dict()
+    assert out['one_spacing_decided'] is False and out['beyond_one_spacing'] is False
+    spacing_mm = 2 * np.pi * preset('6205').outer_race_radius_m / 9 * 1e3
+    long_mm = out['defect_size_mm_corrected_long']
+    # At least one spacing longer (its own path correction is larger: a longer free flight).
+    assert long_mm > out['defect_size_mm'] + spacing_mm
+    assert f'{long_mm:.2f} mm' in out['message']
