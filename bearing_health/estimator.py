@@ -27,6 +27,10 @@ LEVEL_ERROR = 'ERROR'
 DEFAULT_LOAD_N = 1000.0
 
 
+# Relative error of the corrected size itself (MAE 7.4 % on the simulated 1-4 mm grid).
+METHOD_RELATIVE_UNCERTAINTY = 0.075
+
+
 @dataclass(frozen=True)
 class EstimatorOptions:
     """
@@ -314,7 +318,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     # Odd and even passes must agree on the entry; their disagreement widens the uncertainty.
     speed_mm_s = cage_speed_rad_s(bearing, shaft_eff) * bearing.outer_race_radius_m * 1e3
     halves_mm = speed_mm_s * events.diagnostics.get('half_disagreement_s', 0.0)
-    result.uncertainty_mm = math.hypot(result.uncertainty_mm, halves_mm)
+    # Combined standard uncertainty (GUM): the scatter between passes and halves, and the
+    # method's own error, measured as its MAE over the simulated 1-4 mm grid (BENCHMARKS.md).
+    result.uncertainty_mm = math.hypot(result.uncertainty_mm, halves_mm,
+                                       METHOD_RELATIVE_UNCERTAINTY * result.defect_size_mm)
     if events.diagnostics.get('entry_snr', 0.0) < 3.0 or not events.diagnostics.get(
             'consistent', True):
         notes.append('entry events weak or inconsistent between passes: size unreliable')

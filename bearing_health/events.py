@@ -251,6 +251,60 @@ def _noise_power(values):
     return float(np.median(values)) / math.log(2.0) + 1e-300
 
 
+def _locate_entry(p_lo, start, stop, exit_i, n, fs_hz, entry_band, pivot_s, opt):
+    """
+    Return ``(entry_i, entry_snr)``: the de-stress onset in a low-band ensemble power ``p_lo``.
+
+    The search runs over ``[start, stop)`` before the exit onset ``exit_i`` (samples of the
+    ensemble window); raises :class:`SignalError` when no entry stands out.
+    """
+    noise_lo = _noise_power(p_lo[start:stop])
+    region = p_lo[start:stop]
+    # The exit impact has low-band content too, and the zero-phase band spreads it AHEAD of
+    # the exit by the band kernel's own (acausal) envelope: low-band activity before the exit
+    # that the exit's leakage explains is no de-stress candidate.
+    leak = _exit_leakage(p_lo, start, stop, int(math.floor(exit_i)), n, fs_hz, entry_band)
+    # Nor is the previous pass's burst, which may still ring at the window's start: the
+    # candidates follow the first quiet sample (the intact rolling between the passes).
+    quiet = np.flatnonzero(region < opt.onset_level * noise_lo)
+    after = np.arange(region.size) >= (int(quiet[0]) if quiet.size else 0)
+    own = after & (region > opt.leakage_factor * leak)
+    if not np.any(own & (region > opt.entry_threshold * noise_lo)):
+        # A short gap: the de-stress lies inside the exit's leakage (no separate candidate).
+        own = after if np.any(after & (region > opt.entry_threshold * noise_lo)) else \
+            np.ones(region.size, dtype=bool)
+    strongest = start + int(np.argmax(np.where(own, region, 0.0)))
+    entry_snr = float(p_lo[strongest] / noise_lo)
+    # The entry is the EARLIEST strong low-band transient before the exit (the de-stress
+    # response rings on until the exit): the first local maximum that is significant and of
+    # the order of the strongest.
+    floor = max(opt.entry_threshold * noise_lo, opt.entry_peak_fraction * p_lo[strongest])
+    # Only the low-band activity connected to the exit counts (the de-stress response rings
+    # on until the exit; gaps shorter than the pivot are bridged).
+    connected = int(_burst_onset(p_lo, start, stop, opt.onset_level * noise_lo,
+                                 max(2, int(round(pivot_s * fs_hz)))))
+    peaks, _ = sps.find_peaks(region)
+    # (Never later than the strongest candidate: a long spall's de-stress can stand alone,
+    # before a quiet flight and a floor contact that are connected to the exit.)
+    peaks = peaks[(region[peaks] >= floor) & own[peaks] & (peaks >= connected - start - 1)
+                  & (peaks <= strongest - start)]
+    if peaks.size:
+        strongest = start + int(peaks[0])
+    if entry_snr < opt.entry_threshold:
+        raise SignalError(f'no entry (de-stress) event stands out before the exit impacts '
+                          f'(strongest {10 * math.log10(entry_snr):.1f} dB above the noise)')
+    # Onset of the de-stress transient: walk back from its first peak (bridging dips shorter
+    # than the pivot) to the midpoint of its leading edge (half amplitude).
+    entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])
+    entry_i = _burst_onset(p_lo, start, strongest + 1, entry_level,
+                           max(1, int(round(opt.entry_bridge * pivot_s * fs_hz))))
+    # A zero-phase band spreads a transient ahead of its onset by the lead of the band's own
+    # (acausal) kernel at the same relative level (optional: at the edge midpoint it is nil).
+    entry_i += opt.lead_correction * _kernel_lead_n(n, fs_hz, entry_band,
+                                                    entry_level / p_lo[strongest])
+    return entry_i, entry_snr
+
+
 def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_band_hz=None,
                   spectrum=None, impact_envelope=None):
     """
@@ -390,50 +444,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if stop - start < 8:
         raise SignalError('entry and exit events overlap: the defect is too short for the '
                           'sample rate to time')
-    noise_lo = _noise_power(p_lo[start:stop])
-    region = p_lo[start:stop]
-    # The exit impact has low-band content too, and the zero-phase band spreads it AHEAD of
-    # the exit by the band kernel's own (acausal) envelope: low-band activity before the exit
-    # that the exit's leakage explains is no de-stress candidate.
-    leak = _exit_leakage(p_lo, start, stop, int(math.floor(exit_i)), n, fs_hz, entry_band)
-    # Nor is the previous pass's burst, which may still ring at the window's start: the
-    # candidates follow the first quiet sample (the intact rolling between the passes).
-    quiet = np.flatnonzero(region < opt.onset_level * noise_lo)
-    after = np.arange(region.size) >= (int(quiet[0]) if quiet.size else 0)
-    own = after & (region > opt.leakage_factor * leak)
-    if not np.any(own & (region > opt.entry_threshold * noise_lo)):
-        # A short gap: the de-stress lies inside the exit's leakage (no separate candidate).
-        own = after if np.any(after & (region > opt.entry_threshold * noise_lo)) else \
-            np.ones(region.size, dtype=bool)
-    strongest = start + int(np.argmax(np.where(own, region, 0.0)))
-    entry_snr = float(p_lo[strongest] / noise_lo)
-    # The entry is the EARLIEST strong low-band transient before the exit (the de-stress
-    # response rings on until the exit): the first local maximum that is significant and of
-    # the order of the strongest.
-    floor = max(opt.entry_threshold * noise_lo, opt.entry_peak_fraction * p_lo[strongest])
-    # Only the low-band activity connected to the exit counts (the de-stress response rings
-    # on until the exit; gaps shorter than the pivot are bridged).
-    connected = int(_burst_onset(p_lo, start, stop, opt.onset_level * noise_lo,
-                                 max(2, int(round(pivot_s * fs_hz)))))
-    peaks, _ = sps.find_peaks(region)
-    # (Never later than the strongest candidate: a long spall's de-stress can stand alone,
-    # before a quiet flight and a floor contact that are connected to the exit.)
-    peaks = peaks[(region[peaks] >= floor) & own[peaks] & (peaks >= connected - start - 1)
-                  & (peaks <= strongest - start)]
-    if peaks.size:
-        strongest = start + int(peaks[0])
-    if entry_snr < opt.entry_threshold:
-        raise SignalError(f'no entry (de-stress) event stands out before the exit impacts '
-                          f'(strongest {10 * math.log10(entry_snr):.1f} dB above the noise)')
-    # Onset of the de-stress transient: walk back from its first peak (bridging dips shorter
-    # than the pivot) to the midpoint of its leading edge (half amplitude).
-    entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])
-    entry_i = _burst_onset(p_lo, start, strongest + 1, entry_level,
-                           max(1, int(round(opt.entry_bridge * pivot_s * fs_hz))))
-    # A zero-phase band spreads a transient ahead of its onset by the lead of the band's own
-    # (acausal) kernel at the same relative level (optional: at the edge midpoint it is nil).
-    entry_i += opt.lead_correction * _kernel_lead_n(n, fs_hz, entry_band,
-                                                    entry_level / p_lo[strongest])
+    entry_i, entry_snr = _locate_entry(p_lo, start, stop, exit_i, n, fs_hz, entry_band,
+                                       pivot_s, opt)
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
         raise SignalError(f'entry-to-exit gap is {ensemble_gap_n:.1f} samples: not resolvable '
@@ -472,14 +484,15 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         raise SignalError(f'only {gaps.size} passes with a usable entry event: need at least '
                           f'{opt.min_passes}')
     mad = 1.4826 * float(np.median(np.abs(gaps - np.median(gaps))))
-    # Consistency: the ensemble gap from the odd and from the even passes.
+    # Consistency: the same entry search on the odd and on the even passes' ensembles.
     halves = []
     for part in (slice(0, None, 2), slice(1, None, 2)):
         p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
-        h_noise = _noise_power(p_half[start:stop])
-        h_strong = start + int(np.argmax(p_half[start:stop]))
-        halves.append(_burst_onset(p_half, start, h_strong + 1, opt.onset_level * h_noise,
-                                   max(1, int(round(0.5 * pivot_s * fs_hz)))))
+        try:
+            halves.append(_locate_entry(p_half, start, stop, exit_i, n, fs_hz, entry_band,
+                                        pivot_s, opt)[0])
+        except SignalError:
+            halves.append(np.inf)
     half_disagreement_n = abs(halves[0] - halves[1])
     strengths = e_hi[np.rint(impacts[ok]).astype(int)]
     entry_strength = np.abs(rows_lo[:, min(offsets.size - 1, max(0, int(round(entry_i))))]) ** 2
