@@ -9,6 +9,7 @@ needs no extra flags.
 from dataclasses import dataclass, field
 import json
 from pathlib import Path
+import zipfile
 
 from bearing_health.bearing import BearingGeometry
 from bearing_health.defect import OuterRaceDefect
@@ -102,7 +103,8 @@ def load_npz_recording(path, channel=None):
     path = Path(path)
     try:
         archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        # An empty file raises EOFError, a truncated archive BadZipFile: both are bad input.
         raise InputFormatError(f'{path}: not a readable .npz archive ({error})') from None
     with archive:
         names = archive.files

@@ -186,9 +186,10 @@ def _csv_metadata(text):
 
 def _read_mat(path, channel):
     from scipy.io import loadmat
+    from scipy.io.matlab import MatReadError
     try:
         data = loadmat(path)
-    except (ValueError, OSError, NotImplementedError) as error:
+    except (ValueError, OSError, NotImplementedError, MatReadError) as error:
         raise InputFormatError(f'{path}: not a readable MATLAB file ({error})') from None
     names = [k for k in data if not k.startswith('__')]
     wanted = (channel or 'DE').upper()

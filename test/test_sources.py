@@ -68,3 +68,19 @@ def test_csv_with_time_column_and_errors(tmp_path):
     bad.write_text('a,b\n1,x\n')
     with pytest.raises(InputFormatError, match='non-numeric'):
         sources.read_input(bad)
+
+
+@pytest.mark.parametrize('suffix', ['.npz', '.mat'])
+def test_empty_or_truncated_file_is_a_format_error(tmp_path, suffix):
+    full = tmp_path / f'full{suffix}'
+    if suffix == '.npz':
+        np.savez(full, signal=np.arange(1000.0), fs_hz=1000.0)
+    else:
+        savemat(full, {'X1_DE_time': np.arange(1000.0)[:, None]})
+    empty = tmp_path / f'empty{suffix}'
+    empty.write_bytes(b'')
+    truncated = tmp_path / f'truncated{suffix}'
+    truncated.write_bytes(full.read_bytes()[:len(full.read_bytes()) // 2])
+    for path in (empty, truncated):
+        with pytest.raises(InputFormatError, match=path.name):
+            sources.read_input(path, fs_hz=1000.0)
