@@ -326,6 +326,15 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
             'consistent', True):
         notes.append('entry events weak or inconsistent between passes: size unreliable')
         result.uncertainty_mm = max(result.uncertainty_mm, 0.5 * result.defect_size_mm)
+    spacing_deg = result.element_spacing_deg
+    if not result.beyond_one_spacing and result.defect_angle_deg > spacing_deg:
+        # A "within one spacing" size longer than one spacing contradicts itself (physics.md D):
+        # the defect is beyond one spacing whichever reading holds, and the decision is void.
+        result.extra['one_spacing_decided'] = False
+        result.level = LEVEL_ERROR
+        notes.append(f'the within-one-spacing size spans {result.defect_angle_deg:.1f} deg, more '
+                     f'than the {spacing_deg:.1f} deg element spacing: one-spacing decision '
+                     f'contradicted, the spall is likely longer than one spacing')
     if result.defect_size_mm >= opt.error_size_mm:
         result.level = LEVEL_ERROR
     notes.append(f'size {result.defect_size_mm:.2f} +- {result.uncertainty_mm:.2f} mm '

@@ -93,3 +93,17 @@ def test_cli_json_and_summary(tmp_path, spall, capsys):
     assert 'defect size' in capsys.readouterr().out
     assert main(['estimate', str(tmp_path / 'nothing.npz')]) == 2
     assert 'no such file' in capsys.readouterr().err
+
+
+def test_within_spacing_size_longer_than_one_spacing_is_flagged():
+    # A 7.5 ms gap at 1797 rpm spans ~37 deg of cage angle; corrected, the "within one spacing"
+    # size exceeds the 6205's 40 deg spacing, which contradicts the within-one-spacing reading.
+    bearing = preset('6205')
+    bpfo = fault_frequencies(bearing, SHAFT_HZ).bpfo_hz
+    x, _, _ = spall_signal(FS, 1.0, bpfo, 7.5e-3, 1.5e-4, snr_db=10.0, seed=7)
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
+                                       bearing=bearing))
+    assert res.fault_type == 'outer_race' and not res.beyond_one_spacing
+    assert res.defect_angle_deg > res.element_spacing_deg
+    assert res.to_dict()['one_spacing_decided'] is False
+    assert res.level == 'ERROR' and 'contradicted' in res.message
