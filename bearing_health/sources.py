@@ -211,6 +211,26 @@ def _read_mat(path, channel):
                      fs_hz=fs_hint, shaft_hz=shaft_hz, channel=key, source=str(path))
 
 
+RECORDING_SUFFIXES = ('.npz', '.wav', '.csv')
+
+
+def check_output_path(path):
+    """
+    Raise unless :func:`write_recording` can write ``path``; return it as a ``Path``.
+
+    The folder that will hold the file must exist; a bag (any other suffix) must not exist yet.
+    Call it before long work (a simulation) so that a bad ``--out`` fails at once.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputFormatError(f'--out {path}: folder {path.parent} does not exist')
+    if path.suffix.lower() not in RECORDING_SUFFIXES and path.exists():
+        raise ParameterError('out', str(path), 'must not exist yet (rosbag2 creates the folder)')
+    if path.suffix.lower() in RECORDING_SUFFIXES and path.is_dir():
+        raise InputFormatError(f'--out {path}: is a folder, not a file')
+    return path
+
+
 def write_recording(recording, path):
     """
     Write ``recording`` to ``.npz`` (full metadata), ``.wav`` (float32), ``.csv`` or a bag.
@@ -218,7 +238,7 @@ def write_recording(recording, path):
     CSV files get ``# fs_hz = ...`` (and speed/load) comment lines and a ``time_s,signal``
     header; WAV keeps only the rate. Any other name is written as a rosbag2 bag.
     """
-    path = Path(path)
+    path = check_output_path(path)
     suffix = path.suffix.lower()
     if suffix == '.npz':
         recording.save_npz(path)

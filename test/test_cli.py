@@ -58,3 +58,19 @@ def test_help_mentions_units():
     for unit in ('rpm', 'mm', 'degrees', 'Hz'):
         assert unit in done.stdout
     assert run_cli('--help').returncode == 0
+
+
+@pytest.mark.parametrize('make, args, field', [
+    (None, ['simulate', '--duration-s', '1000', '--quiet', '--out', '{tmp}/missing/s.npz'],
+     'does not exist'),
+    ('empty.npz', ['estimate', '{tmp}/empty.npz'], 'empty.npz'),
+    ('empty.mat', ['estimate', '{tmp}/empty.mat', '--fs', '12000'], 'empty.mat'),
+])
+def test_bad_files_are_one_line_exit_2(tmp_path, make, args, field):
+    # The missing --out folder must be refused before a 1000 s simulation starts.
+    if make:
+        (tmp_path / make).write_bytes(b'')
+    done = run_cli(*[a.format(tmp=tmp_path) for a in args])
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], done.stderr

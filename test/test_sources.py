@@ -84,3 +84,13 @@ def test_empty_or_truncated_file_is_a_format_error(tmp_path, suffix):
     for path in (empty, truncated):
         with pytest.raises(InputFormatError, match=path.name):
             sources.read_input(path, fs_hz=1000.0)
+
+
+def test_write_to_a_missing_folder_is_a_format_error(tmp_path):
+    rec = Recording(signal=np.arange(100.0), fs_hz=1000.0)
+    with pytest.raises(InputFormatError, match='does not exist'):
+        sources.write_recording(rec, tmp_path / 'missing' / 'r.npz')
+    (tmp_path / 'd.npz').mkdir()
+    with pytest.raises(InputFormatError, match='folder'):
+        sources.write_recording(rec, tmp_path / 'd.npz')
+    assert sources.check_output_path(tmp_path / 'ok.npz') == tmp_path / 'ok.npz'

@@ -84,8 +84,9 @@ def params_from_args(args):
 def run(args):
     """Simulate and write the recording."""
     from bearing_health.dynamics import simulate
-    from bearing_health.sources import write_recording
+    from bearing_health.sources import check_output_path, write_recording
     params = params_from_args(args)
+    check_output_path(args.out)
     started = time.perf_counter()
     recording = simulate(params, args.duration_s, progress=not args.quiet)
     elapsed = time.perf_counter() - started
