@@ -9,7 +9,8 @@ short human message and machine-readable KeyValues whose keys carry their units.
 - WARN: a defect detected, or a size >= ``warn_size_mm``;
 - ERROR: a size >= ``error_size_mm``, or a spall longer than one element spacing (the size is
   then aliased, see physics.md);
-- STALE: no vibration data for ``stale_timeout_s``.
+- STALE: no vibration data for ``stale_timeout_s``;
+- ERROR as well when the estimator could not analyse the data (its own level ERROR, no size).
 
 :class:`BearingMonitor` is the small diagnostic_updater equivalent the node calls about once a
 second; the node only copies :class:`StatusData` into the ROS message.
@@ -189,6 +190,10 @@ def classify(estimate, thresholds):
     if detected:
         return WARN, f'{fault} defect detected, {sized}'
     reason = str(estimate.get('message') or '').strip()
+    if size is None and estimate.get('level') == 'ERROR':
+        # The estimator could not analyse the window (constant, clipped, non-finite, too short):
+        # a dead or saturated sensor must not show as a healthy bearing.
+        return ERROR, f'no estimate ({reason})'
     return OK, 'no defect detected' + (f' ({reason})' if reason else '')
 
 

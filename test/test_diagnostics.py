@@ -4,6 +4,9 @@ from bearing_health import diagnostics
 from bearing_health.diagnostics import (BearingMonitor, classify, DiagnosticThresholds,
                                         ERROR, OK, STALE, WARN)
 from bearing_health.errors import ParameterError
+from bearing_health.estimator import estimate_recording
+from bearing_health.recording import Recording
+import numpy as np
 import pytest
 
 RULES = DiagnosticThresholds(warn_size_mm=1.0, error_size_mm=3.0, stale_timeout_s=2.0)
@@ -81,3 +84,13 @@ def test_one_line_is_readable():
     monitor.estimate_ready(estimate(defect_size_mm=3.4), 0.6)
     line = monitor.status(1.0).one_line()
     assert line.startswith('[ERROR] est: b:') and 'defect_size_mm=3.4' in line
+
+
+def test_signal_that_cannot_be_analysed_is_not_ok():
+    # Estimator results for a constant (dead sensor) or clipped window carry level ERROR.
+    dead = estimate_recording(Recording(signal=np.zeros(48000), fs_hz=48000.0, shaft_hz=30.0))
+    level, message = classify(dead.to_dict(), RULES)
+    assert level == ERROR and 'constant' in message
+    healthy = estimate(fault_detected=False, defect_size_mm=None, level='OK',
+                       message='no bearing fault signature in the envelope spectrum')
+    assert classify(healthy, RULES)[0] == OK
