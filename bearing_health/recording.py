@@ -93,6 +93,23 @@ def _scalar(archive, key):
     return float(archive[key]) if key in archive.files else None
 
 
+def one_channel(array, where):
+    """
+    Return ``array`` as a 1-D float64 signal; raise if it holds more than one channel.
+
+    ``(N,)``, ``(N, 1)`` and ``(1, N)`` are one channel; ``(N, 2)`` is two, and flattening it
+    would interleave them into a signal at twice the rate, so it is refused.
+    """
+    array = np.asarray(array)
+    if sum(size > 1 for size in array.shape) > 1:
+        raise InputFormatError(f'{where}: array of shape {array.shape} holds several channels; '
+                               'one channel (N or N x 1 samples) expected')
+    try:
+        return array.astype(np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputFormatError(f'{where}: not numeric samples (dtype {array.dtype})') from None
+
+
 def load_npz_recording(path, channel=None):
     """
     Read an ``.npz`` written by :meth:`Recording.save_npz`, or one with named channel arrays.
@@ -116,7 +133,7 @@ def load_npz_recording(path, channel=None):
                        and archive[name].size > 1]
             raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
                                    f'channels: {", ".join(numeric) or "none"}')
-        signal = np.asarray(archive[channel], dtype=np.float64).reshape(-1)
+        signal = one_channel(archive[channel], f'{path.name}: {channel}')
         bearing = defect = None
         if 'bearing_json' in names:
             bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))

@@ -14,7 +14,7 @@ from pathlib import Path
 import re
 
 from bearing_health.errors import InputFormatError, ParameterError
-from bearing_health.recording import load_npz_recording, Recording
+from bearing_health.recording import load_npz_recording, one_channel, Recording
 import numpy as np
 
 CWRU_CHANNELS = ('DE', 'FE', 'BA')
@@ -207,7 +207,7 @@ def _read_mat(path, channel):
     fs_hint, rpm = _name_hints(path)
     if shaft_hz is None and rpm is not None:
         shaft_hz = rpm / 60.0
-    return Recording(signal=np.asarray(data[key], dtype=np.float64).reshape(-1),
+    return Recording(signal=one_channel(data[key], f'{path.name}: {key}'),
                      fs_hz=fs_hint, shaft_hz=shaft_hz, channel=key, source=str(path))
 
 

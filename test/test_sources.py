@@ -94,3 +94,14 @@ def test_write_to_a_missing_folder_is_a_format_error(tmp_path):
     with pytest.raises(InputFormatError, match='folder'):
         sources.write_recording(rec, tmp_path / 'd.npz')
     assert sources.check_output_path(tmp_path / 'ok.npz') == tmp_path / 'ok.npz'
+
+
+def test_multi_channel_array_is_refused_not_interleaved(tmp_path):
+    x = np.arange(200.0)
+    np.savez(tmp_path / 'two.npz', signal=np.column_stack([x, -x]), fs_hz=1000.0)
+    savemat(tmp_path / 'two.mat', {'X1_DE_time': np.column_stack([x, -x])})
+    for name in ('two.npz', 'two.mat'):
+        with pytest.raises(InputFormatError, match=r'shape \(200, 2\)'):
+            sources.read_input(tmp_path / name, fs_hz=1000.0)
+    np.savez(tmp_path / 'row.npz', signal=x[None, :], fs_hz=1000.0)
+    assert np.array_equal(sources.read_input(tmp_path / 'row.npz').signal, x)
