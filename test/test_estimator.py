@@ -107,3 +107,15 @@ def test_within_spacing_size_longer_than_one_spacing_is_flagged():
     assert res.defect_angle_deg > res.element_spacing_deg
     assert res.to_dict()['one_spacing_decided'] is False
     assert res.level == 'ERROR' and 'contradicted' in res.message
+
+
+def test_cli_summary_says_when_within_one_spacing_is_only_assumed(tmp_path, capsys):
+    bearing = preset('6205')
+    bpfo = fault_frequencies(bearing, SHAFT_HZ).bpfo_hz
+    x, _, _ = spall_signal(FS, 1.0, bpfo, 7.5e-3, 1.5e-4, snr_db=10.0, seed=7)
+    path = tmp_path / 'long.npz'
+    Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0, bearing=bearing).save_npz(
+        path)
+    assert main(['estimate', str(path)]) == 0
+    out = capsys.readouterr().out
+    assert 'assumed within one element spacing' in out

@@ -32,9 +32,16 @@ def run(args):
     if result.fault_type == 'outer_race' and result.passes_used:
         print(f'  defect size {result.defect_size_mm:.3f} +- {result.uncertainty_mm:.3f} mm '
               f'(baseline {result.defect_size_mm_baseline:.3f} mm), '
-              f'{"beyond" if result.beyond_one_spacing else "within"} one element spacing '
+              f'{_spacing_word(result)} one element spacing '
               f'({result.element_spacing_deg:.1f} deg), {result.passes_used} passes')
         print(f'  entry-exit angle {result.entry_exit_angle_deg:.3f} deg, '
               f'defect angle {result.defect_angle_deg:.3f} deg')
     print(f'  {result.message}')
     return 0
+
+
+def _spacing_word(result):
+    """Return 'beyond', 'within', or 'assumed within' when the one-spacing decision is open."""
+    if result.beyond_one_spacing:
+        return 'beyond'
+    return 'within' if result.extra.get('one_spacing_decided', True) else 'assumed within'
