@@ -10,10 +10,11 @@ from dataclasses import dataclass, field
 import json
 from pathlib import Path
 import zipfile
+import zlib
 
 from bearing_health.bearing import BearingGeometry
 from bearing_health.defect import OuterRaceDefect
-from bearing_health.errors import InputFormatError
+from bearing_health.errors import BearingHealthError, InputFormatError
 import numpy as np
 
 NPZ_FORMAT_VERSION = 1
@@ -90,7 +91,12 @@ class Recording:
 
 
 def _scalar(archive, key):
-    return float(archive[key]) if key in archive.files else None
+    if key not in archive.files:
+        return None
+    try:
+        return float(archive[key])
+    except (TypeError, ValueError):
+        raise InputFormatError(f'{key} = {archive[key]!r}: must be one number') from None
 
 
 def one_channel(array, where):
@@ -124,29 +130,36 @@ def load_npz_recording(path, channel=None):
         # An empty file raises EOFError, a truncated archive BadZipFile: both are bad input.
         raise InputFormatError(f'{path}: not a readable .npz archive ({error})') from None
     with archive:
-        names = archive.files
-        if channel is None:
-            channel = 'signal' if 'signal' in names else next(
-                (name for name in ('DE', 'FE', 'BA') if name in names), None)
-        if channel is None or channel not in names:
-            numeric = [name for name in names if archive[name].dtype.kind == 'f'
-                       and archive[name].size > 1]
-            raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
-                                   f'channels: {", ".join(numeric) or "none"}')
-        signal = one_channel(archive[channel], f'{path.name}: {channel}')
-        bearing = defect = None
-        if 'bearing_json' in names:
-            bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))
-        if 'defect_json' in names:
-            defect = OuterRaceDefect(**json.loads(str(archive['defect_json'])))
-        truth = {name[len('truth_'):]: archive[name] for name in names
-                 if name.startswith('truth_')}
-        return Recording(
-            signal=signal,
-            fs_hz=_scalar(archive, 'fs_hz'),
-            shaft_hz=_scalar(archive, 'shaft_hz'),
-            load_n=_scalar(archive, 'load_n'),
-            bearing=bearing, defect=defect, truth=truth,
-            start_time_s=_scalar(archive, 'start_time_s') or 0.0,
-            channel=str(archive['channel']) if 'channel' in names else channel,
-            source=str(path))
+        try:
+            names = archive.files
+            if channel is None:
+                channel = 'signal' if 'signal' in names else next(
+                    (name for name in ('DE', 'FE', 'BA') if name in names), None)
+            if channel is None or channel not in names:
+                numeric = [name for name in names if archive[name].dtype.kind == 'f'
+                           and archive[name].size > 1]
+                raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
+                                       f'channels: {", ".join(numeric) or "none"}')
+            signal = one_channel(archive[channel], f'{path.name}: {channel}')
+            bearing = defect = None
+            if 'bearing_json' in names:
+                bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))
+            if 'defect_json' in names:
+                defect = OuterRaceDefect(**json.loads(str(archive['defect_json'])))
+            truth = {name[len('truth_'):]: archive[name] for name in names
+                     if name.startswith('truth_')}
+            return Recording(
+                signal=signal,
+                fs_hz=_scalar(archive, 'fs_hz'),
+                shaft_hz=_scalar(archive, 'shaft_hz'),
+                load_n=_scalar(archive, 'load_n'),
+                bearing=bearing, defect=defect, truth=truth,
+                start_time_s=_scalar(archive, 'start_time_s') or 0.0,
+                channel=str(archive['channel']) if 'channel' in names else channel,
+                source=str(path))
+        except BearingHealthError:
+            raise
+        except (ValueError, TypeError, KeyError, OSError, EOFError, zipfile.BadZipFile,
+                zlib.error) as error:
+            # Object arrays (pickle refused), a non-numeric fs_hz, bad JSON, a corrupt member.
+            raise InputFormatError(f'{path}: unreadable .npz content ({error})') from None

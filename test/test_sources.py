@@ -105,3 +105,15 @@ def test_multi_channel_array_is_refused_not_interleaved(tmp_path):
             sources.read_input(tmp_path / name, fs_hz=1000.0)
     np.savez(tmp_path / 'row.npz', signal=x[None, :], fs_hz=1000.0)
     assert np.array_equal(sources.read_input(tmp_path / 'row.npz').signal, x)
+
+
+@pytest.mark.parametrize('arrays', [
+    {'signal': np.array([1.0, 'a'], dtype=object)},
+    {'signal': np.arange(500.0), 'fs_hz': np.array('fast')},
+    {'signal': np.arange(500.0), 'bearing_json': np.array('{not json')},
+])
+def test_unreadable_npz_content_is_a_format_error(tmp_path, arrays):
+    path = tmp_path / 'bad.npz'
+    np.savez(path, **arrays)
+    with pytest.raises(InputFormatError, match='bad.npz|fs_hz = '):
+        sources.read_input(path)
