@@ -71,6 +71,9 @@ def read_input(path, channel=None, fs_hz=None):
     if _is_bag(path):
         from bearing_health import bags
         recording = bags.read_vibration_bag(path, topic=channel)
+    elif path.is_dir():
+        raise InputFormatError(f'{path}: a folder but not a rosbag2 bag (no metadata.yaml, '
+                               f'.mcap or .db3 inside)')
     else:
         suffix = path.suffix.lower()
         readers = {'.npz': _read_npz, '.wav': _read_wav, '.csv': _read_csv, '.txt': _read_csv,

@@ -117,3 +117,9 @@ def test_unreadable_npz_content_is_a_format_error(tmp_path, arrays):
     np.savez(path, **arrays)
     with pytest.raises(InputFormatError, match='bad.npz|fs_hz = '):
         sources.read_input(path)
+
+
+def test_folder_that_is_not_a_bag_says_so(tmp_path):
+    (tmp_path / 'notes.txt').write_text('x')
+    with pytest.raises(InputFormatError, match='not a rosbag2 bag'):
+        sources.read_input(tmp_path)
