@@ -468,8 +468,11 @@ def _offset_trig(elf, j):
 
 @numba.njit(cache=True)
 def _store_element(j, theta, q_in, q_out, n_r, n_t, acc, elf):
-    c = math.cos(theta)
-    s = math.sin(theta)
+    _store_forces(j, math.cos(theta), math.sin(theta), q_in, q_out, n_r, n_t, acc, elf)
+
+
+@numba.njit(cache=True, inline='always')
+def _store_forces(j, c, s, q_in, q_out, n_r, n_t, acc, elf):
     elf[j, QI] = q_in
     elf[j, QO] = q_out
     elf[j, ACC] = acc
@@ -748,13 +751,7 @@ def advance(y, u, du, aux, elf, eli, cfg, geom, floor_theta, floor_depth, jitter
                     _add_force(node_end, q_in, q_out, n_r, n_t, c, s, 1.0)
                     u[j] = uj
                     du[j] = duj
-                    elf[j, QI] = q_in
-                    elf[j, QO] = q_out
-                    elf[j, ACC] = aj
-                    elf[j, FSX] = -q_in * c
-                    elf[j, FSY] = -q_in * s
-                    elf[j, FPX] = -q_out * (n_r * c - n_t * s)
-                    elf[j, FPY] = -q_out * (n_r * s + n_t * c)
+                    _store_forces(j, c, s, q_in, q_out, n_r, n_t, aj, elf)
             # RK4 of the rings (the element forces are known functions of time here).
             for m in range(N_RING):
                 tmp[m] = y[m] + 0.5 * big_h * k1[m]
