@@ -19,7 +19,7 @@ second; the node only copies :class:`StatusData` into the ROS message.
 from dataclasses import dataclass, field
 import math
 
-from bearing_health.errors import ParameterError, require_range
+from bearing_health.errors import finite_or_none, ParameterError, require_range
 
 OK = 0
 WARN = 1
@@ -152,14 +152,6 @@ def parse_value(text):
     return int(number) if number.is_integer() and '.' not in text and 'e' not in text else number
 
 
-def _number(value):
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return None
-    return None if math.isnan(number) else number
-
-
 def classify(estimate, thresholds):
     """
     Return ``(level, message)`` for an estimate dict under the level rules.
@@ -173,8 +165,8 @@ def classify(estimate, thresholds):
 
     """
     detected = bool(estimate.get('fault_detected'))
-    size = _number(estimate.get('defect_size_mm'))
-    uncertainty = _number(estimate.get('uncertainty_mm'))
+    size = finite_or_none(estimate.get('defect_size_mm'))
+    uncertainty = finite_or_none(estimate.get('uncertainty_mm'))
     beyond = bool(estimate.get('beyond_one_spacing'))
     fault = str(estimate.get('fault_type') or 'outer-race')
     fault = fault.replace('_', '-')
@@ -225,7 +217,7 @@ def stream_values(counters):
 def estimate_values(estimate, thresholds):
     """Return the KeyValues of an estimate dict (units in the keys)."""
     values = [(key, format_value(estimate.get(key))) for key in ESTIMATE_KEYS]
-    shaft_hz = _number(estimate.get('shaft_hz'))
+    shaft_hz = finite_or_none(estimate.get('shaft_hz'))
     values.append(('shaft_rpm', format_value(None if shaft_hz is None else shaft_hz * 60.0)))
     values.append(('warn_size_mm', format_value(float(thresholds.warn_size_mm))))
     values.append(('error_size_mm', format_value(float(thresholds.error_size_mm))))

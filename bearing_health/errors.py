@@ -1,5 +1,7 @@
 """Exception types of bearing_health: every bad input names the field and its allowed range."""
 
+import math
+
 
 class BearingHealthError(Exception):
     """Base class of every error this package raises on purpose."""
@@ -61,3 +63,12 @@ def describe_range(low=None, high=None, low_inclusive=True, high_inclusive=True)
     if high is not None:
         parts.append(f'{"<=" if high_inclusive else "<"} {high:g}')
     return 'must be ' + ' and '.join(parts) if parts else 'any finite number'
+
+
+def finite_or_none(value):
+    """Return ``float(value)`` when it is a finite number, else None (for optional fields)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from bearing_health import signal as bh_signal
 from bearing_health.bearing import fault_frequencies
-from bearing_health.errors import InputFormatError, ParameterError
+from bearing_health.errors import finite_or_none, InputFormatError, ParameterError
 import numpy as np
 
 REPORT_SUFFIXES = ('.png', '.html', '.htm')
@@ -70,14 +70,6 @@ def _field(estimate, summary, *names, default=None):
         if value is not None:
             return value
     return default
-
-
-def _float_or_none(value):
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return None
-    return number if math.isfinite(number) else None
 
 
 def _array(value):
@@ -153,14 +145,14 @@ def estimator_evidence(recording, estimate, summary=None):
     out['spectrum_band_hz'] = own.get('spectrum_band_hz') or summary.get('kurtogram_band_hz')
     out['entry_times_s'] = _array(own.get('entry_times_s'))
     out['exit_times_s'] = _array(own.get('exit_times_s'))
-    bpfo = _float_or_none(summary.get('bpfo_hz'))
+    bpfo = finite_or_none(summary.get('bpfo_hz'))
     sized = summary.get('fault_type') == 'outer_race' and (summary.get('passes_used') or 0) > 0
     if not own and sized and bpfo:
         events = bh_events.detect_events(x, fs, 1.0 / bpfo, whitened=out['whitened'])
         out['entry_times_s'] = np.asarray(events.entry_times_s, dtype=np.float64)
         out['exit_times_s'] = np.asarray(events.exit_times_s, dtype=np.float64)
         out['impact_band_hz'] = list(events.impact_band_hz)
-        gap_ms = _float_or_none(summary.get('gap_ms'))
+        gap_ms = finite_or_none(summary.get('gap_ms'))
         out['consistent'] = (events.passes_used == summary.get('passes_used') and (
             gap_ms is None or abs(events.gap_s * 1e3 - gap_ms) <= 1e-9 + 1e-6 * abs(gap_ms)))
     return out
@@ -183,7 +175,7 @@ def _spectrum_of_estimate(evidence, summary, bearing, fs_hz):
                                          tuple(kept) if kept else None)
         return (tuple(kept) if kept else None,) + tuple(
             bh_signal.envelope_spectrum(env, fs_hz, max_hz=0.5 * fs_hz)) + (True,)
-    shaft = _float_or_none(summary.get('shaft_hz'))
+    shaft = finite_or_none(summary.get('shaft_hz'))
     kurt_band = evidence['spectrum_band_hz']
     candidates = ([tuple(kurt_band)] if kurt_band else []) + [None]
     reported = summary.get('family_scores_db') or {}
@@ -346,12 +338,12 @@ def build_report_data(recording, estimate, bearing=None, shaft_hz=None, load_n=N
     summary = _estimate_dict(estimate)
     bearing = bearing or getattr(estimate, 'bearing', None) or recording.bearing
     fs_hz = float(recording.fs_hz)
-    shaft = _float_or_none(summary.get('shaft_hz')) or _float_or_none(shaft_hz) \
-        or _float_or_none(recording.shaft_hz)
-    load = _float_or_none(load_n) or _float_or_none(recording.load_n)
-    load_assumed = load is None and _float_or_none(summary.get('load_n')) is not None
+    shaft = finite_or_none(summary.get('shaft_hz')) or finite_or_none(shaft_hz) \
+        or finite_or_none(recording.shaft_hz)
+    load = finite_or_none(load_n) or finite_or_none(recording.load_n)
+    load_assumed = load is None and finite_or_none(summary.get('load_n')) is not None
     if load is None:
-        load = _float_or_none(summary.get('load_n'))
+        load = finite_or_none(summary.get('load_n'))
     x = np.asarray(recording.signal, dtype=np.float64).reshape(-1)
     duration_s = x.size / fs_hz
 
@@ -375,7 +367,7 @@ def build_report_data(recording, estimate, bearing=None, shaft_hz=None, load_n=N
     entry_all = evidence['entry_times_s']
     exit_s = evidence['exit_times_s']
     entry_s = entry_all[np.isfinite(entry_all)]
-    bpfo = _float_or_none(summary.get('bpfo_hz'))
+    bpfo = finite_or_none(summary.get('bpfo_hz'))
     freqs = fault_frequencies(bearing, shaft) if (bearing is not None and shaft) else None
     if bpfo is None and freqs is not None:
         bpfo = freqs.bpfo_hz
@@ -456,23 +448,23 @@ def _spectrum_panel(estimate, spec_f, spec_a, bpfo, freqs, n_harmonics):
 def _angles_panel(estimate, summary, entry_s, exit_s, bearing, shaft):
     """Per-pass entry-exit angles (degrees of cage rotation) and their spread."""
     per_pass = np.zeros(0)
-    bpfo = _float_or_none(summary.get('bpfo_hz'))
+    bpfo = finite_or_none(summary.get('bpfo_hz'))
     if entry_s.size and exit_s.size == entry_s.size and bearing is not None and bpfo:
         # Cage angle between the events = omega_c * dt (physics.md C2 step b), with the cage
         # speed of the located BPFO (slip included): omega_c = 2 pi BPFO / Z.
         ok = np.isfinite(entry_s)
         per_pass = (exit_s[ok] - entry_s[ok]) * 360.0 * bpfo / bearing.n_elements
-    mean = _float_or_none(summary.get('entry_exit_angle_deg'))
+    mean = finite_or_none(summary.get('entry_exit_angle_deg'))
     spread = None
-    gap_spread_ms = _float_or_none(summary.get('gap_spread_ms'))
+    gap_spread_ms = finite_or_none(summary.get('gap_spread_ms'))
     if gap_spread_ms is not None and bearing is not None and bpfo:
         spread = gap_spread_ms * 1e-3 * 360.0 * bpfo / bearing.n_elements
     elif per_pass.size > 1:
         spread = float(np.std(per_pass, ddof=1))
     return {
         'entry_exit_angle_deg': per_pass.tolist(), 'mean_deg': mean, 'spread_deg': spread,
-        'defect_angle_deg': _float_or_none(summary.get('defect_angle_deg')),
-        'element_spacing_deg': _float_or_none(summary.get('element_spacing_deg'))
+        'defect_angle_deg': finite_or_none(summary.get('defect_angle_deg')),
+        'element_spacing_deg': finite_or_none(summary.get('element_spacing_deg'))
         or (bearing.element_spacing_deg if bearing is not None else None),
         'passes_used': int(summary.get('passes_used') or 0),
     }
@@ -480,7 +472,7 @@ def _angles_panel(estimate, summary, entry_s, exit_s, bearing, shaft):
 
 def _size_panel(estimate, summary, bearing):
     """Size with uncertainty against one element spacing, and the aliasing decision."""
-    spacing_deg = _float_or_none(summary.get('element_spacing_deg'))
+    spacing_deg = finite_or_none(summary.get('element_spacing_deg'))
     if spacing_deg is None and bearing is not None:
         spacing_deg = bearing.element_spacing_deg
     spacing_mm = None
@@ -498,9 +490,9 @@ def _size_panel(estimate, summary, bearing):
     return {
         'fault_detected': bool(summary.get('fault_detected')),
         'fault_type': summary.get('fault_type'),
-        'defect_size_mm': _float_or_none(summary.get('defect_size_mm')),
-        'defect_size_mm_baseline': _float_or_none(summary.get('defect_size_mm_baseline')),
-        'uncertainty_mm': _float_or_none(summary.get('uncertainty_mm')),
+        'defect_size_mm': finite_or_none(summary.get('defect_size_mm')),
+        'defect_size_mm_baseline': finite_or_none(summary.get('defect_size_mm_baseline')),
+        'uncertainty_mm': finite_or_none(summary.get('uncertainty_mm')),
         'one_spacing_mm': spacing_mm, 'element_spacing_deg': spacing_deg,
         'beyond_one_spacing': bool(summary.get('beyond_one_spacing')),
         'aliasing_evidence': evidence,

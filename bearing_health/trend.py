@@ -14,12 +14,11 @@ draws it.
 """
 
 import io
-import math
 from pathlib import Path
 
 from bearing_health import bags, diagnostics
 from bearing_health.diagnostics import parse_value
-from bearing_health.errors import InputFormatError, ParameterError
+from bearing_health.errors import finite_or_none, InputFormatError, ParameterError
 from bearing_health.progress import Progress
 import numpy as np
 
@@ -39,14 +38,6 @@ def is_bag(path):
         return (path / 'metadata.yaml').exists() or any(
             child.suffix in BAG_SUFFIXES for child in path.iterdir())
     return path.suffix.lower() in BAG_SUFFIXES
-
-
-def _number(text):
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) else None
 
 
 def _level(value):
@@ -102,8 +93,8 @@ def read_diagnostics_bag(path, topic=None, quiet=True):
                     continue
                 points.append({
                     'time_s': time_s, 'name': status.name, 'hardware_id': status.hardware_id,
-                    'size_mm': _number(values[SIZE_KEY]),
-                    'uncertainty_mm': _number(values.get('uncertainty_mm')),
+                    'size_mm': finite_or_none(values[SIZE_KEY]),
+                    'uncertainty_mm': finite_or_none(values.get('uncertainty_mm')),
                     'level': _level(status.level),
                     'beyond_one_spacing': parse_value(values.get('beyond_one_spacing', ''))
                     is True,
@@ -135,8 +126,9 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, **estimate_optio
             points.append({
                 'index': index, 'label': Path(path).name, 'time_s': float(index),
                 'name': 'estimate', 'hardware_id': '',
-                'size_mm': _number(result.get('defect_size_mm')) if detected else None,
-                'uncertainty_mm': _number(result.get('uncertainty_mm')) if detected else None,
+                'size_mm': finite_or_none(result.get('defect_size_mm')) if detected else None,
+                'uncertainty_mm': (finite_or_none(result.get('uncertainty_mm')) if detected
+                                   else None),
                 'level': str(result.get('level', '')),
                 'beyond_one_spacing': bool(result.get('beyond_one_spacing')),
                 'message': str(result.get('message', '')),
