@@ -301,6 +301,20 @@ def _interp(x, xp, fp):
 
 
 @numba.njit(cache=True, inline='always')
+def _add_candidate(pen, n_r, n_t, best, sum_r, sum_t, touching, one_r, one_t):
+    """Fold one contact candidate into the running best and load-weighted normal."""
+    if pen > best:
+        best = pen
+    if pen > 0.0:
+        sum_r += pen * n_r
+        sum_t += pen * n_t
+        touching += 1
+        one_r = n_r
+        one_t = n_t
+    return best, sum_r, sum_t, touching, one_r, one_t
+
+
+@numba.njit(cache=True, inline='always')
 def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax, ay, bx, by,
                   xx, xy, inv_entry, inv_exit, centre, floor_min, floor_theta, floor_depth):
     """
@@ -319,44 +333,25 @@ def _contact_core(rel, rho, r, radius, e_rel, x_rel, wa_rel, wb_rel, ex, ey, ax,
     one_t = 0.0
     # Intact arc, only where the element's angle is outside the spall.
     if rel <= e_rel or rel >= x_rel:
-        best = intact
-        if intact > 0.0:
-            sum_r -= intact
-            touching += 1
+        best, sum_r, sum_t, touching, one_r, one_t = _add_candidate(
+            intact, -1.0, 0.0, best, sum_r, sum_t, touching, one_r, one_t)
     # Entry wall: corner (entry, R_o) to wall foot (wall_a, R_o + depth).
     pen, nr, nt = _segment_local(rho, r, ex, ey, ax, ay, inv_entry)
-    if pen > best:
-        best = pen
-    if pen > 0.0:
-        sum_r += pen * nr
-        sum_t += pen * nt
-        touching += 1
-        one_r = nr
-        one_t = nt
+    best, sum_r, sum_t, touching, one_r, one_t = _add_candidate(
+        pen, nr, nt, best, sum_r, sum_t, touching, one_r, one_t)
     # Exit wall: wall foot (wall_b, R_o + depth) to corner (exit, R_o).
     exit_pen, nr, nt = _segment_local(rho, r, bx, by, xx, xy, inv_exit)
-    if exit_pen > best:
-        best = exit_pen
-    if exit_pen > 0.0:
-        sum_r += exit_pen * nr
-        sum_t += exit_pen * nt
-        touching += 1
-        one_r = nr
-        one_t = nt
+    best, sum_r, sum_t, touching, one_r, one_t = _add_candidate(
+        exit_pen, nr, nt, best, sum_r, sum_t, touching, one_r, one_t)
     # Floor (radial), between the wall feet; skipped when even its shallowest point can
     # neither touch nor beat the best candidate (same result).
     if wa_rel < rel < wb_rel:
         bound = rho + r - (radius + floor_min)
         if bound > best or bound > 0.0:
             floor = _interp(centre + rel, floor_theta, floor_depth)
-            pen = rho + r - (radius + floor)
-            if pen > best:
-                best = pen
-            if pen > 0.0:
-                sum_r -= pen
-                touching += 1
-                one_r = -1.0
-                one_t = 0.0
+            best, sum_r, sum_t, touching, one_r, one_t = _add_candidate(
+                rho + r - (radius + floor), -1.0, 0.0, best, sum_r, sum_t, touching, one_r,
+                one_t)
     if best <= 0.0:
         return best, -1.0, 0.0, exit_pen
     if touching == 1:
