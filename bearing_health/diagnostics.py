@@ -26,6 +26,15 @@ WARN = 1
 ERROR = 2
 STALE = 3
 LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+
+
+def level_number(level):
+    """Return a DiagnosticStatus level as an int: rclpy gives a byte, rosbags an int."""
+    if isinstance(level, (bytes, bytearray)):
+        return level[0] if level else OK
+    return int(level)
+
+
 STARTING_UP = 'Node starting up'
 
 # Estimate keys copied into KeyValues, in this order (units are in the names).

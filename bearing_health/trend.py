@@ -40,15 +40,6 @@ def is_bag(path):
     return path.suffix.lower() in BAG_SUFFIXES
 
 
-def _level(value):
-    if isinstance(value, (bytes, bytearray)):
-        value = value[0] if value else 0
-    try:
-        return diagnostics.LEVEL_NAMES.get(int(value), str(value))
-    except (TypeError, ValueError):
-        return str(value)
-
-
 def read_diagnostics_bag(path, topic=None, quiet=True):
     """
     Read every status with a ``defect_size_mm`` KeyValue from the DiagnosticArray topics of a bag.
@@ -95,7 +86,8 @@ def read_diagnostics_bag(path, topic=None, quiet=True):
                     'time_s': time_s, 'name': status.name, 'hardware_id': status.hardware_id,
                     'size_mm': finite_or_none(values[SIZE_KEY]),
                     'uncertainty_mm': finite_or_none(values.get('uncertainty_mm')),
-                    'level': _level(status.level),
+                    'level': diagnostics.LEVEL_NAMES.get(
+                        diagnostics.level_number(status.level), str(status.level)),
                     'beyond_one_spacing': parse_value(values.get('beyond_one_spacing', ''))
                     is True,
                     'message': status.message,

@@ -12,12 +12,10 @@ import threading
 import time
 
 from bearing_health import bags
-from bearing_health.diagnostics import StatusData
+from bearing_health.diagnostics import level_number, StatusData
 from bearing_health.errors import InputFormatError
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-LEVELS = {b'\x00': 0, b'\x01': 1, b'\x02': 2, b'\x03': 3}
 
 
 def message_class(msgtype):
@@ -32,9 +30,7 @@ def message_class(msgtype):
 
 def status_from_message(status):
     """Convert a ``diagnostic_msgs/DiagnosticStatus`` into :class:`StatusData`."""
-    level = status.level
-    level = LEVELS.get(level, level[0] if isinstance(level, bytes) else int(level))
-    return StatusData(level=level, name=status.name, message=status.message,
+    return StatusData(level=level_number(status.level), name=status.name, message=status.message,
                       hardware_id=status.hardware_id,
                       values=tuple((item.key, item.value) for item in status.values))
 
