@@ -11,6 +11,7 @@ from bearing_health.errors import BearingHealthError
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException
@@ -66,6 +67,17 @@ def rejected(reason):
 def accepted():
     """Return a successful ``SetParametersResult``."""
     return SetParametersResult(successful=True)
+
+
+def flush(publishers, timeout_s=5.0):
+    """
+    Wait until every reliable subscriber has acknowledged what ``publishers`` sent.
+
+    A process that exits right after its last ``publish`` can otherwise lose the final
+    messages still in flight (DDS delivers asynchronously). Returns True when all acked.
+    """
+    timeout = Duration(seconds=timeout_s)
+    return all(publisher.wait_for_all_acked(timeout) for publisher in publishers)
 
 
 def run_node(make_node, args=None, executor_factory=None):

@@ -14,6 +14,7 @@ import time
 from bearing_health import bags
 from bearing_health.diagnostics import level_number, StatusData
 from bearing_health.errors import InputFormatError
+from bearing_health.nodes._common import flush
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -167,4 +168,5 @@ class RawPlayer(Node):
                 self.published += 1
             if not self.loop:
                 break
+        flush(self.publishers_by_topic.values())
         return self.published

@@ -21,7 +21,7 @@ from bearing_health import bearing as bearing_module
 from bearing_health import chunks
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import BearingHealthError
-from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare,
+from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare, flush,
                                           rejected, run_node)
 import numpy as np
 from rclpy.node import Node
@@ -255,7 +255,7 @@ class VibrationSource(Node):
                 f'published {self.sequence} chunks ({self.samples_published} samples)')
             if self.exit_when_done:
                 # Let reliable delivery finish, then end spin() in main().
-                time.sleep(0.5)
+                flush([self.publisher])
                 self.context.try_shutdown()
 
     # -- parameters ---------------------------------------------------------------------
