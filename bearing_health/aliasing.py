@@ -33,6 +33,7 @@ modulation seen, or a measured ratio between the two predictions (confidence bel
 """
 
 from dataclasses import dataclass, replace
+import functools
 import math
 
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
@@ -42,6 +43,7 @@ from bearing_health.errors import (BearingHealthError, ParameterError, require_r
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
 from bearing_health.signal import check_signal, squared_envelope
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy import signal as sps
 
 LOW_BAND_EDGE_HZ = 60.0
@@ -49,6 +51,7 @@ N_BLOCKS = 5
 MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
 MAX_PAIR_DAMPING = 0.25
+SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 
 
 @dataclass(frozen=True)
@@ -78,8 +81,19 @@ class AliasingOptions:
     defect_depth_m : float
         Spall depth used in the quasi-static predictions, metres (deep: unloaded elements).
     model_spread : float
-        Model uncertainty of each hypothesis's predicted log frequency ratio, as a fraction of
-        it (the structure around the bearing scales the frequency shift by an unknown factor).
+        Uncertainty of the quasi-static prediction itself (gap angle, state averaging), as a
+        fraction of each hypothesis's predicted log frequency ratio.
+    min_short_cycles : float
+        Shortest short window, in periods of the hypothesised mode, for the fixed-mode fit
+        that replaces linear prediction when the windows are under ``min_cycles``.
+    min_short_t : float
+        Least block t value of that fit's log residual ratio for it to count.
+    compression_range : (float, float)
+        Range of the factor c by which the structure around the bearing scales the log
+        frequency shift (measured log ratio = c x predicted). Rayleigh's quotient bounds it by
+        1 (a compliance in series with the bearing only takes a share of the modal strain
+        energy); the upper end allows for the finite stiffness step, the lower end is the
+        assumed least share of the bearing in the shaft mode's strain energy.
     ratio_sd_floor : float
         Smallest measurement spread of the log frequency ratio assumed.
     impact_band_hz : (float, float) or None
@@ -100,7 +114,10 @@ class AliasingOptions:
     defect_angle_rad: float = None
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3
-    model_spread: float = 0.15
+    model_spread: float = 0.05
+    min_short_cycles: float = 0.5
+    min_short_t: float = 3.0
+    compression_range: tuple = (0.85, 1.05)
     ratio_sd_floor: float = 0.02
     impact_band_hz: tuple = None
     burst_threshold: float = 2.5
@@ -121,6 +138,11 @@ class AliasingOptions:
         require_range('defect_centre_angle_rad', self.defect_centre_angle_rad, -math.pi, math.pi)
         require_range('defect_depth_m', self.defect_depth_m, 0.0, 0.05, low_inclusive=False)
         require_range('model_spread', self.model_spread, 0.0, 2.0)
+        require_range('min_short_cycles', self.min_short_cycles, 0.2, 20.0)
+        require_range('min_short_t', self.min_short_t, 0.0, 1e3)
+        c_lo, c_hi = (float(v) for v in self.compression_range)
+        require_range('compression_range[0]', c_lo, 0.1, 1.0)
+        require_range('compression_range[1]', c_hi, c_lo, 2.0, low_inclusive=False)
         require_range('ratio_sd_floor', self.ratio_sd_floor, 0.001, 1.0)
         if self.impact_band_hz is not None:
             require_range('impact_band_hz[0]', self.impact_band_hz[0], 0.0, 1e7)
@@ -235,9 +257,8 @@ def _impact_band(fs_hz, options):
     return (fs_hz / 8.0, 0.45 * fs_hz)
 
 
-def _find_exits(x, fs_hz, period_s, band_hz):
-    """Impact (exit) times, seconds: one envelope peak per pass period."""
-    env = squared_envelope(x, fs_hz, band_hz)
+def _find_exits(env, fs_hz, period_s):
+    """Impact (exit) times, seconds: one peak of the impact-band envelope per pass period."""
     smooth = max(1, int(2e-4 * fs_hz))
     env = np.convolve(env, np.ones(smooth) / smooth, mode='same')
     peaks, _ = sps.find_peaks(env, distance=max(1, int(0.7 * period_s * fs_hz)))
@@ -281,12 +302,23 @@ def _pair_events(exits, entries, gap_s, period_s):
 
 # --- feature 1: frequency ratio of the mode in the two stiffness states -------------------
 
+@functools.lru_cache(maxsize=16)
+def _band_sos(fs_hz, top_hz):
+    return sps.butter(6, [LOW_BAND_EDGE_HZ, top_hz], btype='band', fs=fs_hz, output='sos')
+
+
 def _low_band(x, fs_hz, band_hz):
+    """
+    Return ``(y, fd, y_fine, f_fine)``: the shaft-mode band, decimated twice.
+
+    ``y`` has about 2.5 samples per period of the band's top edge (linear prediction),
+    ``y_fine`` about 5 (the fixed-mode fits of short windows).
+    """
     top = min(band_hz[1], 0.4 * fs_hz)
+    full = sps.sosfiltfilt(_band_sos(float(fs_hz), float(top)), x)
     q = max(1, int(fs_hz // (2.5 * top)))
-    sos = sps.butter(6, [LOW_BAND_EDGE_HZ, top], btype='band', fs=fs_hz, output='sos')
-    y = sps.sosfiltfilt(sos, x)
-    return y[::q], fs_hz / q
+    q_fine = max(1, int(fs_hz // (5.0 * top)))
+    return full[::q], fs_hz / q, full[::q_fine], fs_hz / q_fine
 
 
 def _segments(y, fs_hz, windows, order):
@@ -312,12 +344,18 @@ def _segment_modes(segments, fs_hz, order):
 
     Returns a list of (frequency_hz, damping_ratio, energy) for the complex pole pairs.
     """
-    rows = [np.column_stack([s[order - k - 1:s.size - k - 1] for k in range(order)])
-            for s in segments]
-    rhs = [s[order:] for s in segments]
-    if not rows:
+    if not segments:
         return []
-    design = np.vstack(rows)
+    # Row n of a segment's design matrix is (s[n-1], ..., s[n-order]), its target s[n]: one
+    # sliding view over the joined segments, less the rows that straddle a joint.
+    joined = np.concatenate(segments)
+    lagged = sliding_window_view(joined, order + 1)
+    joints = np.cumsum([seg.size for seg in segments])[:-1]
+    keep = np.ones(lagged.shape[0], dtype=bool)
+    keep[(joints[:, None] - np.arange(1, order + 1)[None, :]).ravel()] = False
+    lagged = lagged[keep]
+    design = lagged[:, order - 1::-1]
+    rhs = [lagged[:, order]]
     normal = design.T @ design
     try:
         a = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(order),
@@ -395,14 +433,14 @@ def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, order
             if (_has_mode(gap_modes, rest[0], 0.5 * gap[2])
                     or _has_mode(rest_modes, gap[0], 0.5 * rest[2])):
                 continue
-            out.append((gap[0] / rest[0], rest[0], gap[0]))
+            out.append((gap[0] / rest[0], rest[0], gap[0], rest[1], gap[1]))
             break
     return out
 
 
 def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
     """
-    Return (ratio, f_rest_hz, f_gap_hz, per-order ratios, per-block ratios) or None.
+    Return (ratio, f_rest_hz, f_gap_hz, per-order ratios, per-block ratios, dampings) or None.
 
     The ratio is the median over the linear-prediction orders; the blocks (fifths of the
     passes) give the statistical scatter.
@@ -432,18 +470,211 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
         if got:
             blocks.append(float(np.median([g[0] for g in got])))
     return (float(np.median(ratios)), float(np.median([f[1] for f in found])),
-            float(np.median([f[2] for f in found])), ratios, blocks)
+            float(np.median([f[2] for f in found])), ratios, blocks,
+            (float(np.median([f[3] for f in found])), float(np.median([f[4] for f in found]))))
+
+
+# --- feature 1b: the same ratio from windows too short for linear prediction -------------
+
+def _window_matrix(y, fs_hz, windows, min_samples):
+    """Stack the windows' samples, zero-padded, with a mask; rows too short are dropped."""
+    segs = []
+    for a, b in windows:
+        i0, i1 = int(math.ceil(a * fs_hz)), int(math.floor(b * fs_hz))
+        if i0 >= 0 and i1 <= y.size and i1 - i0 >= min_samples:
+            segs.append(y[i0:i1])
+    if not segs:
+        return None, None
+    n = max(s.size for s in segs)
+    data = np.zeros((len(segs), n))
+    mask = np.zeros((len(segs), n))
+    for i, seg in enumerate(segs):
+        data[i, :seg.size] = seg
+        mask[i, :seg.size] = 1.0
+    return data, mask
+
+
+def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0):
+    """
+    Return the peak of the averaged Hann periodogram of the windows near ``f_guess_hz``.
+
+    A cross-check of the linear-prediction mode: the frequency of largest power within
+    0.8 .. 1.25 x the guess (parabolic interpolation on the zero-padded spectrum), or None.
+    """
+    n = int(min(cycles / f_guess_hz * fs_hz,
+                np.median([b - a for a, b in windows]) * fs_hz))
+    if n < 8:
+        return None
+    starts = [int(math.ceil(a * fs_hz)) for a, _ in windows]
+    segs = [y[i:i + n] for i in starts if i >= 0 and i + n <= y.size]
+    if len(segs) < 3:
+        return None
+    data = np.array(segs)
+    nfft = 1 << int(math.ceil(math.log2(16 * n)))
+    power = np.mean(np.abs(np.fft.rfft(data[:, :n] * np.hanning(n), nfft)) ** 2, axis=0)
+    freqs = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
+    band = np.flatnonzero((freqs >= 0.8 * f_guess_hz) & (freqs <= 1.25 * f_guess_hz))
+    if band.size < 3:
+        return None
+    k = int(band[np.argmax(power[band])])
+    if k in (band[0], band[-1]):
+        return None
+    lp = np.log(power[k - 1:k + 2] + 1e-300)
+    shift = 0.5 * (lp[0] - lp[2]) / (lp[0] - 2.0 * lp[1] + lp[2])
+    return float(freqs[k] + shift * (freqs[1] - freqs[0]))
+
+
+def _fixed_mode_residuals(data, mask, fs_hz, freqs_hz, zeta):
+    """
+    Residual energy of each window after a fit of one damped mode of fixed frequency.
+
+    Per window and per frequency: least squares on [e^-zwt cos wt, e^-zwt sin wt] with free
+    amplitudes (the mode's shape is fixed, its amplitude and phase are not; no offset term,
+    which would trade off against the frequency in windows under a period). Returns an array
+    (windows, frequencies).
+    """
+    t = np.arange(data.shape[1]) / fs_hz
+    w = 2.0 * math.pi * np.asarray(freqs_hz, dtype=np.float64)[:, None]
+    dec = np.exp(-zeta * w * t[None, :])
+    cos_b, sin_b = dec * np.cos(w * t), dec * np.sin(w * t)
+    # 2 x 2 normal equations per (frequency, window), solved in closed form.
+    g11 = (cos_b * cos_b) @ mask.T
+    g12 = (cos_b * sin_b) @ mask.T
+    g22 = (sin_b * sin_b) @ mask.T
+    p1 = cos_b @ data.T
+    p2 = sin_b @ data.T
+    det = g11 * g22 - g12 ** 2
+    det = np.where(det > 1e-12 * (g11 * g22 + 1e-300), det, np.inf)
+    explained = (g22 * p1 ** 2 - 2.0 * g12 * p1 * p2 + g11 * p2 ** 2) / det
+    return (np.sum(data ** 2, axis=1)[None, :] - explained).T
+
+
+def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, options,
+                        pivot_s, margin_s):
+    """
+    Score the two hypotheses on windows too short for linear prediction (physics.md D4/D5).
+
+    The state with the long windows gives the mode (``f_long_hz``, damping ``zeta``, found by
+    linear prediction and checked against the spectrum); each hypothesis then fixes the
+    frequency in the other state, ``f_long * ratio`` (or ``/ ratio``), the ratio ranging over
+    the structural compression of its prediction. One damped mode of that fixed frequency is
+    fitted to every short window with free amplitude and phase, and the hypothesis whose
+    frequency leaves the smaller residual wins; the scatter of that log residual ratio over
+    blocks of passes gives its significance. Returns a dict (evidence) or None.
+    """
+    edge_s = 0.5 / min(options.mode_band_hz[1], 0.4 * fd)
+    if gap_is_short:
+        windows = [(a + pivot_s + edge_s + margin_s, b - edge_s - margin_s) for a, b, _ in rows]
+    else:
+        windows = [(b + edge_s + margin_s, c - pivot_s - edge_s - margin_s) for _, b, c in rows]
+    # The ringing decays into the noise: at most ``max_cycles`` periods of the slowest mode.
+    windows = _truncate(windows, options.max_cycles / (f_long_hz * (0.6 if gap_is_short
+                                                                    else 1.0)))
+    data, mask = _window_matrix(y, fd, windows, 6)
+    if data is None or data.shape[0] < max(options.min_passes, N_BLOCKS):
+        return None
+    length_s = float(np.median(mask.sum(axis=1))) / fd
+    c_lo, c_hi = options.compression_range
+    grids = []
+    for lr in log_ratios:
+        ratios = np.exp(np.linspace(c_lo, c_hi, 7) * lr)
+        grids.append(ratios)
+    scan = np.exp(np.linspace(math.log(0.45), math.log(1.05), 33))
+    ratios = np.concatenate(grids + [scan])
+    freqs = f_long_hz * ratios if gap_is_short else f_long_hz / ratios
+    cycles = length_s * float(np.min(freqs[:14]))
+    res = _fixed_mode_residuals(data, mask, fd, freqs, zeta)
+    energy = float(np.sum(data ** 2))
+    blocks = np.array_split(np.arange(data.shape[0]), N_BLOCKS)
+    # Per block: log residual ratio short / long (> 0: the long hypothesis fits better).
+    scores = []
+    for part in blocks + [np.arange(data.shape[0])]:
+        r = res[part].sum(axis=0)
+        scores.append(math.log(float(np.min(r[:7])) / float(np.min(r[7:14]))))
+    total = res.sum(axis=0)
+    best = int(np.argmin(total[14:])) + 14
+    block_scores = np.array(scores[:-1])
+    spread = float(np.std(block_scores, ddof=1))
+    t_value = float(np.mean(block_scores)) / max(spread / math.sqrt(len(blocks)), 1e-9)
+    return {'short_window_ratio_measured': float(ratios[best]),
+            'short_window_log_residual_ratio': scores[-1],
+            'short_window_t': t_value,
+            'short_window_blocks_agree': float(np.all(np.sign(block_scores)
+                                                      == np.sign(scores[-1]))),
+            'short_window_explained': 1.0 - float(total[best]) / max(energy, 1e-300),
+            'short_window_cycles': cycles,
+            'short_window_state': 'gap' if gap_is_short else 'rest',
+            'short_window_mode_hz': float(f_long_hz)}
+
+
+def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, dampings,
+                           log_ratios, options, pivot_s, margin_s, evidence):
+    """
+    Return ``(log_likelihood_ratio_short or None, note)`` from the short-window fit.
+
+    The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
+    linear-prediction mode. Gates (any failing gives None with the note): at least
+    ``min_short_cycles`` periods in the short windows, the fitted mode explaining at least
+    half the short windows' energy, every block of passes preferring the same hypothesis, a
+    block t value of at least ``min_short_t``, and the free best ratio inside (or next to)
+    the preferred hypothesis's range.
+    """
+    long_windows = windows[1] if gap_is_short else windows[0]
+    f_long = freqs_hz[0] if gap_is_short else freqs_hz[1]
+    zeta = min(max(dampings[0] if gap_is_short else dampings[1], 0.005), 0.2)
+    # The long windows' spectral peak near the linear-prediction mode is the steadier
+    # estimate of its frequency (the prediction poles wander with the order and the noise).
+    peak = _spectral_peak_hz(y, fd, long_windows, f_long)
+    evidence['short_window_spectral_peak_hz'] = float('nan') if peak is None else peak
+    if peak is None:
+        return None, 'no spectral peak of the mode in the long windows'
+    f_long = peak
+    try:
+        found = _short_window_score(fine[0], fine[1], rows, gap_is_short, f_long, zeta,
+                                    log_ratios, options, pivot_s, margin_s)
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+        found = None
+    if found is None:
+        return None, 'too few short windows for a fixed-mode fit'
+    evidence.update({k: v for k, v in found.items() if isinstance(v, (float, str))})
+    state = found['short_window_state']
+    text = (f'fixed-mode fit of the short {state} windows ({found["short_window_cycles"]:.1f} '
+            f'cycles): ratio {found["short_window_ratio_measured"]:.3f}, block t '
+            f'{found["short_window_t"]:+.1f}')
+    if found['short_window_cycles'] < options.min_short_cycles:
+        return None, f'{text}: under {options.min_short_cycles:g} cycles'
+    if found['short_window_explained'] < 0.5:
+        return None, f'{text}: the mode explains under half of the windows energy'
+    if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
+            options.min_short_t:
+        return None, f'{text}: not consistent over the pass blocks'
+    # The free best fit must fall in (or next to) the winner's range of log ratios: a fit that
+    # prefers neither hypothesis's frequency is not evidence for the nearer one. Beyond the
+    # longer hypothesis (more shift than predicted) only the shorter one is excluded, down to
+    # the limit used for linear prediction (1.6 x: a spurious fit or two spacings).
+    c_lo, c_hi = options.compression_range
+    lr_s, lr_l = log_ratios
+    free = math.log(found['short_window_ratio_measured'])
+    if found['short_window_log_residual_ratio'] > 0.0:
+        fits = 1.6 * lr_l <= free <= c_lo * lr_l + SHORT_FIT_TOLERANCE
+    else:
+        fits = c_hi * lr_s - SHORT_FIT_TOLERANCE <= free <= c_lo * lr_s + SHORT_FIT_TOLERANCE
+    if not fits:
+        return None, f'{text}: the best ratio fits neither hypothesis'
+    # Calibrated on the pass-block scatter: log-odds half the t value, at most 3 (95 %).
+    return -math.copysign(min(0.5 * abs(found['short_window_t']), 3.0),
+                          found['short_window_log_residual_ratio']), text
 
 
 # --- feature 2: a burst while no element should be in a short spall ------------------------
 
-def _rest_burst(x, fs_hz, rows, band_hz, guard_s, threshold):
+def _rest_burst(env, fs_hz, rows, guard_s, threshold):
     """
     Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window.
 
-    Returns ``(ratio, threshold_used)`` or None when the window is too short.
+    ``env`` is the squared envelope of the impact band. Returns ``(ratio, threshold_used)``
+    or None when the window is too short.
     """
-    env = squared_envelope(x, fs_hz, band_hz)
     rest = rows[:, 2] - rows[:, 1]
     length = float(np.median(rest))
     n = int(length * fs_hz)
@@ -474,6 +705,30 @@ def _rest_burst(x, fs_hz, rows, band_hz, guard_s, threshold):
 
 
 # --- the decision ---------------------------------------------------------------------------
+
+def _normal_cdf(z):
+    return 0.5 * math.erfc(-z / math.sqrt(2.0))
+
+
+def _compressed_log_likelihood(measured, predicted, sd, compression_range):
+    """
+    Return log p(measured | predicted) for a log ratio scaled by c ~ U(compression_range).
+
+    p = (1 / |predicted| (c_hi - c_lo)) * integral over u = c * predicted of N(measured - u, sd):
+    the uniform spread of the structural compression convolved with the Gaussian scatter.
+    """
+    c_lo, c_hi = compression_range
+    a, b = sorted((c_lo * predicted, c_hi * predicted))
+    mass = _normal_cdf((measured - a) / sd) - _normal_cdf((measured - b) / sd)
+    if mass < 1e-300:
+        # Far tail: the Gaussian density at the nearer end of the interval (log form).
+        edge = a if abs(measured - a) < abs(measured - b) else b
+        log_mass = (-0.5 * ((measured - edge) / sd) ** 2
+                    - math.log(abs(measured - edge) / sd * math.sqrt(2.0 * math.pi)))
+    else:
+        log_mass = math.log(mass)
+    return log_mass - math.log(abs(predicted) * (c_hi - c_lo))
+
 
 def _logistic(log_odds):
     return 1.0 / (1.0 + math.exp(-max(min(log_odds, 50.0), -50.0)))
@@ -548,8 +803,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     period_s = 1.0 / fault_frequencies(bearing, shaft_hz).bpfo_hz
     gap_s = gap_angle_rad / omega_c
     band_hz = _impact_band(fs_hz, opt)
+    env = None
     if exit_times_s is None:
-        exit_times_s = _find_exits(x, fs_hz, period_s, band_hz)
+        env = squared_envelope(x, fs_hz, band_hz)
+        exit_times_s = _find_exits(env, fs_hz, period_s)
         evidence['events'] = 'located here'
         steps = np.diff(exit_times_s) / period_s
         periodic = (float(np.mean(np.abs(steps - np.round(steps)) < 0.15 * np.maximum(
@@ -587,14 +844,16 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     # Feature 2: burst in the rest window (one-sided evidence for "beyond").
     guard_s = max(2e-4, half_width / omega_c)
     try:
-        burst = _rest_burst(x, fs_hz, rows, band_hz, guard_s, opt.burst_threshold)
+        if env is None:
+            env = squared_envelope(x, fs_hz, band_hz)
+        burst = _rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold)
     except (ValueError, FloatingPointError, np.linalg.LinAlgError):
         burst = None
     evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]
     evidence['rest_burst_threshold'] = opt.burst_threshold if burst is None else burst[1]
 
     # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
-    y, fd = _low_band(x, fs_hz, opt.mode_band_hz)
+    y, fd, y_fine, f_fine = _low_band(x, fs_hz, opt.mode_band_hz)
     entry_guard = max(1.5 / fd, half_width / omega_c)
     gap_windows = [(a + entry_guard + margin_s, b - margin_s) for a, b, _ in rows]
     rest_windows = [(b + 1.5 / fd + margin_s, c - 1.5 / fd - margin_s) for _, b, c in rows]
@@ -610,7 +869,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     if measured is None:
         freq_note = 'no shaft-mode resonance found in the low band'
     else:
-        ratio, f_rest, f_gap, all_ratios, blocks = measured
+        ratio, f_rest, f_gap, all_ratios, blocks, dampings = measured
         evidence['freq_ratio_measured'] = ratio
         evidence['mode_rest_hz'] = f_rest
         evidence['mode_gap_hz'] = f_gap
@@ -632,9 +891,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         order_sd = 1.4826 * float(np.median(np.abs(log_o - np.median(log_o))))
         meas_sd = max(order_sd,
                       block_sd / math.sqrt(max(len(blocks), 1)), opt.ratio_sd_floor)
-        # Model spread: the housing / shaft structure compresses or stretches the frequency
-        # shift of the bearing stiffness change by an unknown factor near 1, so each
-        # hypothesis's log ratio is uncertain in proportion to its size.
+        # Each hypothesis: the measured log ratio is c x its prediction, c uniform over
+        # ``compression_range`` (one-sided: the structure only compresses the shift), blurred
+        # by the measurement scatter and the prediction's own error.
         sd_s = math.hypot(meas_sd, opt.model_spread * abs(lr_s))
         sd_l = math.hypot(meas_sd, opt.model_spread * abs(lr_l))
         evidence['freq_ratio_log_sd_measured'] = meas_sd
@@ -643,6 +902,16 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         if min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
+            if sep >= 0.03:
+                short_score, short_note = _short_window_decision(
+                    (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows),
+                    cycles_gap <= cycles_rest, (f_rest, f_gap), dampings, (lr_s, lr_l), opt,
+                    half_width / omega_c, margin_s, evidence)
+                if short_score is None:
+                    freq_note += f'; {short_note}'
+                else:
+                    freq_score = short_score
+                    freq_note = short_note
         elif sep < 0.03:
             freq_note = 'the two hypotheses predict the same frequency ratio'
         elif lr_m > 0.5 * lr_s and lr_s < -0.02:
@@ -652,10 +921,28 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '
                          f'spacings, or a spurious mode)')
         else:
-            # Log-likelihood ratio of the two hypotheses (equal Gaussian spread; > 0: short).
-            freq_score = (0.5 * ((lr_m - lr_l) / sd_l) ** 2 - 0.5 * ((lr_m - lr_s) / sd_s) ** 2
-                          + math.log(sd_l / sd_s))
+            # Log-likelihood ratio of the two hypotheses (> 0: short).
+            freq_score = (_compressed_log_likelihood(lr_m, lr_s, sd_s, opt.compression_range)
+                          - _compressed_log_likelihood(lr_m, lr_l, sd_l, opt.compression_range))
             evidence['freq_log_likelihood_ratio_short'] = freq_score
+            # The fixed-mode fit of the shorter state's windows, a second reading of the same
+            # ratio (not independent: combined by the stronger when they agree, refused when
+            # each alone would decide the opposite way).
+            short_score, short_note = _short_window_decision(
+                (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows),
+                cycles_gap <= cycles_rest, (f_rest, f_gap), dampings, (lr_s, lr_l), opt,
+                half_width / omega_c, margin_s, evidence)
+            if short_score is not None:
+                bar = math.log(opt.min_confidence / (1.0 - opt.min_confidence))
+                if short_score * freq_score >= 0.0:
+                    if abs(short_score) > abs(freq_score):
+                        freq_score, freq_note = short_score, short_note
+                elif min(abs(short_score), abs(freq_score)) >= bar:
+                    freq_score = None
+                    freq_note = (f'the two readings of the frequency ratio disagree '
+                                 f'(linear prediction {ratio:.3f}; {short_note})')
+                else:
+                    freq_score += short_score
 
     burst_fires = burst is not None and burst[0] >= burst[1]
     if burst_fires:
@@ -675,6 +962,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     conf = _logistic(abs(freq_score))
     text = (f'shaft-mode frequency ratio {evidence["freq_ratio_measured"]:.3f} vs predicted '
             f'{r_short:.3f} (shorter) / {r_long:.3f} (longer than one spacing)')
+    if freq_note:
+        text = f'{text}; {freq_note}'
     if conf < opt.min_confidence:
         return AliasingDecision(None, conf, evidence, f'undetermined: {text}')
     return AliasingDecision(bool(beyond), conf, evidence, text)

@@ -2,7 +2,8 @@
 
 import math
 
-from bearing_health.aliasing import (AliasingDecision, AliasingOptions, decide_aliasing,
+from bearing_health.aliasing import (_compressed_log_likelihood, AliasingDecision,
+                                     AliasingOptions, decide_aliasing,
                                      predicted_frequency_ratios)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
@@ -154,11 +155,56 @@ def test_evidence_is_plain(cases):
 
 
 def test_too_short_windows_are_undetermined(cases):
-    # Asking for more periods of the mode than the gap holds must give None, not a guess
-    # (the one-sided burst feature switched off).
-    decision = cases['long'].decide(min_cycles=19.0, max_cycles=40.0, burst_threshold=1e6)
+    # Asking for more periods of the mode than the gap holds, for linear prediction and for
+    # the fixed-mode fit alike, must give None, not a guess (the one-sided burst switched off).
+    decision = cases['long'].decide(min_cycles=19.0, max_cycles=40.0, min_short_cycles=19.0,
+                                    burst_threshold=1e6)
     assert decision.beyond_one_spacing is None
     assert 'too short' in decision.reason
+
+
+@pytest.fixture(scope='module')
+def fast_pair():
+    # 1800 rpm: a 10 deg gap lasts about 1.4 periods of the gap-state mode, too short for
+    # linear prediction (min_cycles 2.5); 10 dB noise. The aliased pair 10 / 50 deg.
+    return {name: Case(B6205, deg, 1800.0, 1000.0, snr_db=10.0, seed=4)
+            for name, deg in (('short', 10.0), ('long', 50.0))}
+
+
+@pytest.mark.parametrize('name, expected', [('short', False), ('long', True)])
+def test_short_windows_are_decided_by_the_fixed_mode_fit(fast_pair, name, expected):
+    # The burst is switched off: the decision must come from the stiffness-state frequency
+    # ratio read by fixed-frequency damped-mode fits of the short windows (physics.md D4/D5).
+    decision = fast_pair[name].decide(burst_threshold=1e6)
+    ev = decision.evidence
+    assert ev['gap_window_cycles'] < 2.5
+    assert decision.beyond_one_spacing is expected, decision.reason
+    assert 'fixed-mode fit' in decision.reason
+    assert decision.confidence >= 0.75
+    # The freely fitted ratio sits nearer the true hypothesis's prediction.
+    free = math.log(ev['short_window_ratio_measured'])
+    near_long = abs(free - math.log(ev['freq_ratio_long'])) < abs(
+        free - math.log(ev['freq_ratio_short']))
+    assert near_long is expected
+
+
+def test_compression_model_is_one_sided():
+    # Rayleigh: the structure can only take a share of the bearing's frequency shift. A shift
+    # beyond the longer hypothesis excludes the shorter one even more; a shift at the shorter
+    # prediction favours it; a shift between the ranges favours neither strongly.
+    lr_s, lr_l, sd, rng = math.log(0.80), math.log(0.69), 0.02, (0.85, 1.05)
+
+    def llr_short(measured):
+        return (_compressed_log_likelihood(measured, lr_s, sd, rng)
+                - _compressed_log_likelihood(measured, lr_l, sd, rng))
+
+    assert llr_short(lr_s) > 2.0
+    assert llr_short(lr_l) < -2.0
+    assert llr_short(1.3 * lr_l) < llr_short(lr_l)
+    middle = 0.5 * (0.85 * lr_l + 1.05 * lr_s)
+    assert abs(llr_short(middle)) < 1.5
+    # Less shift than either prediction: the shorter is the nearer, never the longer.
+    assert llr_short(0.8 * lr_s) > 0.0
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
@@ -202,5 +248,5 @@ def test_grid_away_from_the_boundary():
             continue
         decided += 1
         correct += decision.beyond_one_spacing == (deg > phi_deg)
-    assert decided >= 0.6 * len(GRID)
-    assert correct >= 0.95 * decided
+    assert decided >= 0.8 * len(GRID)
+    assert correct == decided
