@@ -51,6 +51,9 @@ N_BLOCKS = 5
 MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
 MAX_PAIR_DAMPING = 0.25
+MODE_AGREEMENT = 0.08  # linear-prediction mode vs the spectral peak, fraction
+SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spurious mode
+SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 
 
@@ -115,9 +118,9 @@ class AliasingOptions:
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3
     model_spread: float = 0.05
-    min_short_cycles: float = 0.5
+    min_short_cycles: float = 1.0
     min_short_t: float = 3.0
-    compression_range: tuple = (0.85, 1.05)
+    compression_range: tuple = (0.75, 1.05)
     ratio_sd_floor: float = 0.02
     impact_band_hz: tuple = None
     burst_threshold: float = 2.5
@@ -494,12 +497,13 @@ def _window_matrix(y, fs_hz, windows, min_samples):
     return data, mask
 
 
-def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0):
+def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
     """
     Return the peak of the averaged Hann periodogram of the windows near ``f_guess_hz``.
 
-    A cross-check of the linear-prediction mode: the frequency of largest power within
-    0.8 .. 1.25 x the guess (parabolic interpolation on the zero-padded spectrum), or None.
+    The frequency of largest power within 0.8 .. 1.25 x the guess, or within ``band_hz`` when
+    given (parabolic interpolation on the zero-padded spectrum), or None (peak on an edge).
+    Each window contributes its first ``cycles`` periods of the guess.
     """
     n = int(min(cycles / f_guess_hz * fs_hz,
                 np.median([b - a for a, b in windows]) * fs_hz))
@@ -513,7 +517,8 @@ def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0):
     nfft = 1 << int(math.ceil(math.log2(16 * n)))
     power = np.mean(np.abs(np.fft.rfft(data[:, :n] * np.hanning(n), nfft)) ** 2, axis=0)
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
-    band = np.flatnonzero((freqs >= 0.8 * f_guess_hz) & (freqs <= 1.25 * f_guess_hz))
+    lo, hi = band_hz if band_hz is not None else (0.8 * f_guess_hz, 1.25 * f_guess_hz)
+    band = np.flatnonzero((freqs >= lo) & (freqs <= hi))
     if band.size < 3:
         return None
     k = int(band[np.argmax(power[band])])
@@ -567,9 +572,9 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
         windows = [(a + pivot_s + edge_s + margin_s, b - edge_s - margin_s) for a, b, _ in rows]
     else:
         windows = [(b + edge_s + margin_s, c - pivot_s - edge_s - margin_s) for _, b, c in rows]
-    # The ringing decays into the noise: at most ``max_cycles`` periods of the slowest mode.
-    windows = _truncate(windows, options.max_cycles / (f_long_hz * (0.6 if gap_is_short
-                                                                    else 1.0)))
+    # The ringing decays into the noise: at most SHORT_FIT_CYCLES periods of the slowest mode.
+    slowest_hz = f_long_hz * (0.6 if gap_is_short else 1.0)
+    windows = _truncate(windows, SHORT_FIT_CYCLES / slowest_hz)
     data, mask = _window_matrix(y, fd, windows, 6)
     if data is None or data.shape[0] < max(options.min_passes, N_BLOCKS):
         return None
@@ -610,7 +615,7 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
 def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, dampings,
                            log_ratios, options, pivot_s, margin_s, evidence):
     """
-    Return ``(log_likelihood_ratio_short or None, note)`` from the short-window fit.
+    Return ``(free log frequency ratio or None, note)`` from the short-window fit.
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
     linear-prediction mode. Gates (any failing gives None with the note): at least
@@ -620,11 +625,19 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     the preferred hypothesis's range.
     """
     long_windows = windows[1] if gap_is_short else windows[0]
-    f_long = freqs_hz[0] if gap_is_short else freqs_hz[1]
-    zeta = min(max(dampings[0] if gap_is_short else dampings[1], 0.005), 0.2)
-    # The long windows' spectral peak near the linear-prediction mode is the steadier
-    # estimate of its frequency (the prediction poles wander with the order and the noise).
-    peak = _spectral_peak_hz(y, fd, long_windows, f_long)
+    if freqs_hz is None:
+        # No mode from linear prediction: the strongest spectral peak of the long windows
+        # inside the mode band (a mode that does not shift fails the gates below).
+        band = (2.0 * options.mode_band_hz[0], 0.8 * min(options.mode_band_hz[1], 0.4 * fd))
+        f_long = math.sqrt(band[0] * band[1])
+        zeta = 0.03
+        peak = _spectral_peak_hz(y, fd, long_windows, band[0] / 8.0, band_hz=band)
+    else:
+        f_long = freqs_hz[0] if gap_is_short else freqs_hz[1]
+        zeta = min(max(dampings[0] if gap_is_short else dampings[1], 0.005), 0.2)
+        # The long windows' spectral peak near the linear-prediction mode is the steadier
+        # estimate of its frequency (the prediction poles wander with the order and noise).
+        peak = _spectral_peak_hz(y, fd, long_windows, f_long)
     evidence['short_window_spectral_peak_hz'] = float('nan') if peak is None else peak
     if peak is None:
         return None, 'no spectral peak of the mode in the long windows'
@@ -641,6 +654,7 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     text = (f'fixed-mode fit of the short {state} windows ({found["short_window_cycles"]:.1f} '
             f'cycles): ratio {found["short_window_ratio_measured"]:.3f}, block t '
             f'{found["short_window_t"]:+.1f}')
+    free = math.log(found['short_window_ratio_measured'])
     if found['short_window_cycles'] < options.min_short_cycles:
         return None, f'{text}: under {options.min_short_cycles:g} cycles'
     if found['short_window_explained'] < 0.5:
@@ -648,22 +662,77 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
             options.min_short_t:
         return None, f'{text}: not consistent over the pass blocks'
-    # The free best fit must fall in (or next to) the winner's range of log ratios: a fit that
-    # prefers neither hypothesis's frequency is not evidence for the nearer one. Beyond the
-    # longer hypothesis (more shift than predicted) only the shorter one is excluded, down to
-    # the limit used for linear prediction (1.6 x: a spurious fit or two spacings).
-    c_lo, c_hi = options.compression_range
+    # The residual comparison and the free best fit must agree on the side.
+    mid = 0.5 * (log_ratios[0] + log_ratios[1])
+    if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
+        return None, f'{text}: the free fit and the hypothesis residuals disagree'
+    return free, text
+
+
+def _range_vote(reading, log_ratios, sd, options):
+    """
+    Return ``(score, lean, note)`` for one reading of the log frequency ratio.
+
+    Each hypothesis allows the readings ``c x`` its predicted log ratio, c in
+    ``compression_range`` (one-sided, Rayleigh); the longer one also allows more shift, down
+    to ``SPURIOUS_FACTOR`` x its prediction. A reading decides only when it lies within one
+    ``sd`` of one hypothesis's range and at least one ``sd`` clear of the other's (whose edge
+    is already its most compressed case); ``score`` (> 0: short;
+    None: undetermined) grows with that clearance, ``lean`` is the side the reading is on.
+    """
     lr_s, lr_l = log_ratios
-    free = math.log(found['short_window_ratio_measured'])
-    if found['short_window_log_residual_ratio'] > 0.0:
-        fits = 1.6 * lr_l <= free <= c_lo * lr_l + SHORT_FIT_TOLERANCE
-    else:
-        fits = c_hi * lr_s - SHORT_FIT_TOLERANCE <= free <= c_lo * lr_s + SHORT_FIT_TOLERANCE
-    if not fits:
-        return None, f'{text}: the best ratio fits neither hypothesis'
-    # Calibrated on the pass-block scatter: log-odds half the t value, at most 3 (95 %).
-    return -math.copysign(min(0.5 * abs(found['short_window_t']), 3.0),
-                          found['short_window_log_residual_ratio']), text
+    c_lo, c_hi = options.compression_range
+    short_range = (c_hi * lr_s, c_lo * lr_s)
+    long_range = (SPURIOUS_FACTOR * lr_l, c_lo * lr_l)
+
+    def distance(rng):
+        return max(rng[0] - reading, reading - rng[1], 0.0)
+
+    d_short, d_long = distance(short_range), distance(long_range)
+    lean = 1.0 if d_short < d_long else -1.0
+    if reading > short_range[1] + sd:
+        return None, lean, 'less shift than the shorter hypothesis allows'
+    if reading < long_range[0]:
+        # Leans long (Rayleigh excludes the shorter one even more) but decides nothing.
+        return None, -1.0, 'more shift than either hypothesis allows (a spurious mode?)'
+    clearance = d_long if lean > 0 else d_short
+    if min(d_short, d_long) > sd or clearance < sd:
+        return None, lean, 'between the two hypotheses'
+    return lean * min(3.0, 0.6 + clearance / sd), lean, ''
+
+
+def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options):
+    """
+    Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
+
+    ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
+    fixed-mode fit's log ratio or None. Either may decide; if the two lean to opposite sides
+    nothing is decided; when both decide the clearer one gives the score (they are two reads
+    of one quantity, not independent evidence).
+    """
+    votes = []
+    if lp_vote is not None:
+        votes.append(('linear prediction', lp_vote, lp_note))
+    if free is not None:
+        vote = _range_vote(free, log_ratios, 0.5 * SHORT_FIT_TOLERANCE, options)
+        note = f'{short_note}: {vote[2]}' if vote[2] else short_note
+        votes.append(('fixed-mode fit', vote, note))
+    elif short_note:
+        lp_note = f'{lp_note}; {short_note}' if lp_note else short_note
+        if votes:
+            votes[0] = (votes[0][0], votes[0][1], lp_note)
+    if not votes:
+        return None, 'none', lp_note
+    leans = {v[1][1] for v in votes if v[1][1] != 0.0}
+    note = '; '.join(v[2] for v in votes if v[2])
+    if len(leans) > 1:
+        return None, 'none', f'the readings of the frequency ratio disagree ({note})'
+    decided = [v for v in votes if v[1][0] is not None]
+    if not decided:
+        return None, 'none', note
+    best = max(decided, key=lambda v: abs(v[1][0]))
+    source = best[0] if len(decided) == 1 else f'{best[0]} (both readings agree)'
+    return best[1][0], source, note
 
 
 # --- feature 2: a burst while no element should be in a short spall ------------------------
@@ -866,6 +935,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         measured = None
     freq_score = None
     freq_note = ''
+    source = 'none'
+    lr_s, lr_l = math.log(r_short), math.log(r_long)
+    fallback = lr_s - lr_l >= 0.03
     if measured is None:
         freq_note = 'no shaft-mode resonance found in the low band'
     else:
@@ -877,7 +949,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         cycles_rest = rest_len * f_rest
         evidence['gap_window_cycles'] = cycles_gap
         evidence['rest_window_cycles'] = cycles_rest
-        lr_s, lr_l, lr_m = math.log(r_short), math.log(r_long), math.log(ratio)
+        lr_m = math.log(ratio)
         sep = lr_s - lr_l
         # Scatter: over the orders, and of the pass blocks (robust: a block can pick a wrong
         # pole; the whole set has the block scatter / sqrt(blocks)); never below
@@ -899,50 +971,58 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         evidence['freq_ratio_log_sd_measured'] = meas_sd
         evidence['freq_ratio_log_sd_short'] = sd_s
         evidence['freq_ratio_log_sd_long'] = sd_l
-        if min(cycles_gap, cycles_rest) < opt.min_cycles:
+        lp_vote = None
+        short_gap = cycles_gap <= cycles_rest
+        lp_modes = (f_rest, f_gap)
+        if sep < 0.03:
+            freq_note = 'the two hypotheses predict the same frequency ratio'
+            fallback = False
+        elif min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
-            if sep >= 0.03:
-                short_score, short_note = _short_window_decision(
-                    (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows),
-                    cycles_gap <= cycles_rest, (f_rest, f_gap), dampings, (lr_s, lr_l), opt,
-                    half_width / omega_c, margin_s, evidence)
-                if short_score is None:
-                    freq_note += f'; {short_note}'
-                else:
-                    freq_score = short_score
-                    freq_note = short_note
-        elif sep < 0.03:
-            freq_note = 'the two hypotheses predict the same frequency ratio'
         elif lr_m > 0.5 * lr_s and lr_s < -0.02:
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
                          f'predicted shift)')
-        elif lr_m < 1.6 * lr_l:
+            lp_modes = None
+        elif lr_m < SPURIOUS_FACTOR * lr_l:
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '
                          f'spacings, or a spurious mode)')
+            lp_modes = None
         else:
-            # Log-likelihood ratio of the two hypotheses (> 0: short).
-            freq_score = (_compressed_log_likelihood(lr_m, lr_s, sd_s, opt.compression_range)
-                          - _compressed_log_likelihood(lr_m, lr_l, sd_l, opt.compression_range))
-            evidence['freq_log_likelihood_ratio_short'] = freq_score
-            # The fixed-mode fit of the shorter state's windows, a second reading of the same
-            # ratio (not independent: combined by the stronger when they agree, refused when
-            # each alone would decide the opposite way).
-            short_score, short_note = _short_window_decision(
-                (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows),
-                cycles_gap <= cycles_rest, (f_rest, f_gap), dampings, (lr_s, lr_l), opt,
-                half_width / omega_c, margin_s, evidence)
-            if short_score is not None:
-                bar = math.log(opt.min_confidence / (1.0 - opt.min_confidence))
-                if short_score * freq_score >= 0.0:
-                    if abs(short_score) > abs(freq_score):
-                        freq_score, freq_note = short_score, short_note
-                elif min(abs(short_score), abs(freq_score)) >= bar:
-                    freq_score = None
-                    freq_note = (f'the two readings of the frequency ratio disagree '
-                                 f'(linear prediction {ratio:.3f}; {short_note})')
-                else:
-                    freq_score += short_score
+            # Likelihood ratio under the compression model (evidence only) and the vote.
+            evidence['freq_log_likelihood_ratio_short'] = (
+                _compressed_log_likelihood(lr_m, lr_s, sd_s, opt.compression_range)
+                - _compressed_log_likelihood(lr_m, lr_l, sd_l, opt.compression_range))
+            lp_vote = _range_vote(lr_m, (lr_s, lr_l), sd_l, opt)
+            evidence['freq_vote_short'] = float('nan') if lp_vote[0] is None else lp_vote[0]
+            freq_note = lp_vote[2]
+        if fallback and sep >= 0.03:
+            # The fixed-mode fit of the shorter state's windows: a second reading of the same
+            # ratio, and the only one when the windows are too short for linear prediction.
+            free, short_note = _short_window_decision(
+                (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows), short_gap,
+                lp_modes, dampings, (lr_s, lr_l), opt, half_width / omega_c, margin_s,
+                evidence)
+            fallback = False
+            peak = evidence.get('short_window_spectral_peak_hz', float('nan'))
+            f_lp = f_rest if short_gap else f_gap
+            if lp_vote is not None and lp_vote[0] is not None and not (
+                    abs(peak / f_lp - 1.0) <= MODE_AGREEMENT):
+                # Linear prediction paired another mode than the long windows' spectrum
+                # shows: its reading may only lean.
+                lp_vote = (None, lp_vote[1], f'linear-prediction mode {f_lp:.0f} Hz is not '
+                                             f'the spectral peak {peak:.0f} Hz')
+            freq_score, source, freq_note = _combine_readings(
+                lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt)
+    if fallback:
+        # Linear prediction found no usable pair of modes: the fixed-mode fit alone, on the
+        # long windows' strongest spectral peak (its gates refuse a mode that does not shift).
+        free, short_note = _short_window_decision(
+            (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows), gap_len <= rest_len,
+            None, None, (lr_s, lr_l), opt, half_width / omega_c, margin_s, evidence)
+        freq_score, source, note = _combine_readings(None, free, short_note, '', (lr_s, lr_l),
+                                                     opt)
+        freq_note = f'{freq_note}; {note}' if freq_note else note
 
     burst_fires = burst is not None and burst[0] >= burst[1]
     if burst_fires:
@@ -952,6 +1032,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             log_odds -= freq_score
         conf = _logistic(log_odds)
         if conf >= opt.min_confidence:
+            evidence['decided_by'] = 'rest-window burst'
             return AliasingDecision(True, conf, evidence,
                                     f'burst in the rest window ({burst[0]:.1f} x floor, threshold '
                                     f'{burst[1]:.1f}): an element is in the spall while a '
@@ -960,10 +1041,13 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         return AliasingDecision(None, 0.5, evidence, f'undetermined: {freq_note}')
     beyond = freq_score < 0.0
     conf = _logistic(abs(freq_score))
-    text = (f'shaft-mode frequency ratio {evidence["freq_ratio_measured"]:.3f} vs predicted '
-            f'{r_short:.3f} (shorter) / {r_long:.3f} (longer than one spacing)')
+    measured_text = (f'{evidence["freq_ratio_measured"]:.3f}' if 'freq_ratio_measured' in
+                     evidence else 'not measured by linear prediction')
+    text = (f'shaft-mode frequency ratio {measured_text} vs predicted {r_short:.3f} (shorter) '
+            f'/ {r_long:.3f} (longer than one spacing)')
     if freq_note:
         text = f'{text}; {freq_note}'
     if conf < opt.min_confidence:
         return AliasingDecision(None, conf, evidence, f'undetermined: {text}')
+    evidence['decided_by'] = source
     return AliasingDecision(bool(beyond), conf, evidence, text)

@@ -2,9 +2,8 @@
 
 import math
 
-from bearing_health.aliasing import (_compressed_log_likelihood, AliasingDecision,
-                                     AliasingOptions, decide_aliasing,
-                                     predicted_frequency_ratios)
+from bearing_health.aliasing import (_range_vote, AliasingDecision, AliasingOptions,
+                                     decide_aliasing, predicted_frequency_ratios)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics import simulate, SimulationParams
@@ -163,23 +162,19 @@ def test_too_short_windows_are_undetermined(cases):
     assert 'too short' in decision.reason
 
 
-@pytest.fixture(scope='module')
-def fast_pair():
-    # 1800 rpm: a 10 deg gap lasts about 1.4 periods of the gap-state mode, too short for
-    # linear prediction (min_cycles 2.5); 10 dB noise. The aliased pair 10 / 50 deg.
-    return {name: Case(B6205, deg, 1800.0, 1000.0, snr_db=10.0, seed=4)
-            for name, deg in (('short', 10.0), ('long', 50.0))}
-
-
-@pytest.mark.parametrize('name, expected', [('short', False), ('long', True)])
-def test_short_windows_are_decided_by_the_fixed_mode_fit(fast_pair, name, expected):
-    # The burst is switched off: the decision must come from the stiffness-state frequency
-    # ratio read by fixed-frequency damped-mode fits of the short windows (physics.md D4/D5).
-    decision = fast_pair[name].decide(burst_threshold=1e6)
+@pytest.mark.parametrize('length_deg, rpm, load_n, expected', [
+    (10.0, 1800.0, 2000.0, False), (60.0, 3000.0, 1000.0, True)])
+def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n, expected):
+    # The shorter stiffness state lasts about two periods of its mode, too short for linear
+    # prediction (min_cycles 2.5); 10 dB noise; the burst switched off: the decision must come
+    # from the frequency ratio read by fixed-frequency damped-mode fits of the short windows
+    # (physics.md D4/D5).
+    case = Case(B6205, length_deg, rpm, load_n, snr_db=10.0, seed=4)
+    decision = case.decide(burst_threshold=1e6)
     ev = decision.evidence
     assert ev['gap_window_cycles'] < 2.5
     assert decision.beyond_one_spacing is expected, decision.reason
-    assert 'fixed-mode fit' in decision.reason
+    assert 'fixed-mode' in ev['decided_by']
     assert decision.confidence >= 0.75
     # The freely fitted ratio sits nearer the true hypothesis's prediction.
     free = math.log(ev['short_window_ratio_measured'])
@@ -189,22 +184,28 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(fast_pair, name, expect
 
 
 def test_compression_model_is_one_sided():
-    # Rayleigh: the structure can only take a share of the bearing's frequency shift. A shift
-    # beyond the longer hypothesis excludes the shorter one even more; a shift at the shorter
-    # prediction favours it; a shift between the ranges favours neither strongly.
-    lr_s, lr_l, sd, rng = math.log(0.80), math.log(0.69), 0.02, (0.85, 1.05)
+    # Rayleigh: the structure can only take a share c <= 1 of the bearing's frequency shift.
+    # 6205 at 1 kN: log ratios of about ln 0.80 (shorter) and ln 0.69 (longer).
+    opt = AliasingOptions()
+    lr = (math.log(0.80), math.log(0.69))
+    sd = 0.02
 
-    def llr_short(measured):
-        return (_compressed_log_likelihood(measured, lr_s, sd, rng)
-                - _compressed_log_likelihood(measured, lr_l, sd, rng))
+    def score(reading):
+        return _range_vote(reading, lr, sd, opt)[0]
 
-    assert llr_short(lr_s) > 2.0
-    assert llr_short(lr_l) < -2.0
-    assert llr_short(1.3 * lr_l) < llr_short(lr_l)
-    middle = 0.5 * (0.85 * lr_l + 1.05 * lr_s)
-    assert abs(llr_short(middle)) < 1.5
-    # Less shift than either prediction: the shorter is the nearer, never the longer.
-    assert llr_short(0.8 * lr_s) > 0.0
+    assert score(lr[0]) > 1.1
+    assert score(lr[1]) < -1.1
+    # More shift than the longer prediction excludes the shorter even more.
+    assert score(1.3 * lr[1]) < -1.1
+    # Between the ranges, or less shift than the shorter allows: undetermined.
+    c_lo = opt.compression_range[0]
+    assert score(0.5 * (c_lo * lr[1] + 1.05 * lr[0])) is None
+    assert score(0.5 * lr[0]) is None
+    # Closely spaced predictions (the nu209: ln 0.857 / ln 0.816): a reading at the shorter
+    # one is also a compressed longer one, so it decides nothing; one at the longer decides.
+    close = (math.log(0.857), math.log(0.816))
+    assert _range_vote(close[0], close, sd, opt)[0] is None
+    assert _range_vote(1.1 * close[1], close, sd, opt)[0] < 0.0
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
