@@ -29,6 +29,12 @@ DEFAULT_LOAD_N = 1000.0
 
 # Relative error of the corrected size itself (MAE 7.4 % on the simulated 1-4 mm grid).
 METHOD_RELATIVE_UNCERTAINTY = 0.075
+# Standard uncertainty of the event markers themselves, in samples (measured against the
+# simulator's truth over the 1-4 mm grid at 15 dB, BENCHMARKS.md): the exit burst stands out
+# of the noise 1-4 samples after the first corner contact, the coherent de-stress onset is
+# read 0-3 samples late.
+EXIT_ONSET_SAMPLES = 2.5
+ENTRY_ONSET_SAMPLES = 1.5
 
 
 @dataclass(frozen=True)
@@ -296,7 +302,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
                                 events.passes_used, opt.entry_marker, depth,
                                 math.radians(opt.defect_angle_from_load_deg), aliasing,
-                                1.0 / fs, shaft_mass_kg=opt.shaft_mass_kg)
+                                1.0 / fs, shaft_mass_kg=opt.shaft_mass_kg,
+                                event_timing_s=math.hypot(EXIT_ONSET_SAMPLES,
+                                                          ENTRY_ONSET_SAMPLES) / fs)
     result.passes_used = events.passes_used
     result.entry_exit_angle_deg = math.degrees(size.gap_angle_rad)
     result.defect_size_mm = size.reported_m * 1e3

@@ -19,6 +19,14 @@ previous pass's tail at the window's start: the marker is the
 de-stress ONSET (the element centre crossing the entry edge; checked against the simulator's
 truth). (4) Per pass, both events are refined by cross-correlation with the ensemble
 templates; the spread of the per-pass gaps (1.4826 MAD) gives the timing uncertainty.
+
+Coherent refinement (default): the passes are aligned to a fraction of a sample on their own
+whitened impact waveform (the impacts of one spall repeat their waveform pass after pass), so
+the per-pass exits scatter by ~0.1-0.2 sample instead of 1-2, and the entry is read from the
+COHERENT mean of the aligned whitened passes, whose noise falls by the number of passes: there
+the de-stress is a hump of one sign starting at the element centre's crossing of the entry
+edge (its load rate rises linearly from zero), and its leading edge is extrapolated to zero.
+The low-band reading of (3) stays as the gate that an entry stands out and as the fallback.
 """
 
 from dataclasses import dataclass, field
@@ -57,6 +65,10 @@ class EventOptions:
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
+    ``coherent``: align the passes to a fraction of a sample and read the entry from their
+    coherent mean (module docstring); ``coherent_entry_level``: the de-stress hump's detection
+    level there, in noise deviations; ``coherent_floor_share``: the noise deviation is floored
+    at this share of the largest excursion before the exit (a clean record's own ripple).
     """
 
     max_gap_fraction: float = 0.9
@@ -76,6 +88,9 @@ class EventOptions:
     min_gap_samples: float = 3.0
     min_passes: int = MIN_PASSES
     leakage_factor: float = 10.0
+    coherent: bool = True
+    coherent_entry_level: float = 4.5
+    coherent_floor_share: float = 0.02
 
 
 @dataclass
@@ -246,6 +261,132 @@ def _exit_leakage(power, start, stop, exit_first, n, fs_hz, band_hz):
     return (weights * power[exit_first:][None, :]).max(axis=1)
 
 
+def fractional_delays(whitened, centres, before_n, after_n, max_lag_n=4.0, iterations=3,
+                      upsample=16):
+    """
+    Per-pass sub-sample delays (samples) that align the whitened impact waveforms coherently.
+
+    Each pass's segment ``[centre - before_n, centre + after_n)`` is cross-correlated with the
+    coherent mean of the aligned segments (iterated), by the FFT with ``upsample``-fold
+    interpolation of the correlation; lags are limited to +-``max_lag_n``. The impacts of one
+    spall repeat the same waveform pass after pass (the synchronous average of Sawalhi &
+    Randall relies on it), so their relative timing is fixed to a fraction of a sample even
+    where the envelope of a single pass is ambiguous by several. Delays have median 0.
+    """
+    offsets = np.arange(-before_n, after_n)
+    seg = whitened[centres[:, None] + offsets[None, :]]
+    seg = seg - seg.mean(axis=1, keepdims=True)
+    size = 2 * offsets.size
+    spec = np.fft.rfft(seg, size, axis=1)
+    freqs = np.fft.rfftfreq(size)
+    fine = size * upsample
+    lags = np.fft.fftfreq(fine, 1.0 / size)  # lag (samples) of each correlation sample
+    allowed = np.abs(lags) <= max_lag_n
+    delays = np.zeros(centres.size)
+    for _ in range(iterations):
+        aligned = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
+        template = aligned.mean(axis=0)
+        corr = np.fft.irfft(spec * np.conj(template)[None, :], fine, axis=1)
+        corr = np.where(allowed[None, :], corr, -np.inf)
+        delays = lags[np.argmax(corr, axis=1)]
+        delays = delays - np.median(delays)
+    return delays
+
+
+def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n):
+    """
+    Return the rfft of the coherent mean of the delay-aligned segments, and its length.
+
+    Segments ``[centre - before_n, centre + after_n)`` (zero outside the signal), each advanced
+    by its fractional delay in the frequency domain, are averaged: band signals of the mean
+    then come from :func:`bearing_health.signal.analytic_band_rfft` on one short spectrum.
+    """
+    pad = max(before_n, after_n)
+    padded = np.pad(whitened, pad)
+    size = before_n + after_n
+    seg = padded[(centres + pad)[:, None] + np.arange(-before_n, after_n)[None, :]]
+    spec = np.fft.rfft(seg, axis=1)
+    freqs = np.fft.rfftfreq(size)
+    shifted = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
+    return shifted.mean(axis=0), size
+
+
+def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
+                   floor_share=0.02):
+    """
+    Return the de-stress onset (fractional index in ``crop``) in the coherent mean of passes.
+
+    ``mean_spec`` is the rfft (length ``mean_n``) of the coherent mean of the aligned passes
+    (:func:`coherent_mean_spectrum`), ``crop`` the slice of it that is the ensemble window, and
+    the search runs over ``[start, stop)`` of that window, before the exit. After AR
+    pre-whitening the de-stress shows as a hump of one sign lasting about the pivot time
+    ``pivot_s`` (physics.md B: the load falls smoothly from the entry corner): the first
+    excursion beyond ``level`` noise deviations, after the previous pass has rung down, is
+    taken and its leading edge extrapolated to zero. Raises :class:`SignalError` when none
+    stands out. ``low_hz`` removes the slow synchronous wander of the shaft below it.
+    """
+    # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
+    # reshape a long hump).
+    ramp = np.clip(np.fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
+    y = _smooth(np.fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
+                3)[crop]
+    pivot_n = max(1, int(round(pivot_s * fs_hz)))
+    quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
+    # The noise deviation, floored at a small share of the largest excursion before the exit
+    # (a clean record's own slow ripple is no de-stress).
+    sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
+                floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
+    # The previous pass's ring-down: the search starts after the first quiet stretch, two
+    # pivots and half a period of the slowest ringing the band passes (a zero crossing of
+    # that ring-down is no calm).
+    quiet_n = max(8, 2 * pivot_n, int(0.5 * fs_hz / low_hz))
+    calm = np.convolve((np.abs(y[start:stop]) < 3.0 * sigma).astype(float),
+                       np.ones(quiet_n), 'valid') >= quiet_n
+    if not calm.any():
+        raise SignalError('no quiet rolling before the de-stress in the coherent ensemble')
+    start = start + int(np.argmax(calm))
+    run_n = 2
+    if stop - start < run_n:
+        raise SignalError('no room for a de-stress before the exit in the coherent ensemble')
+    big = np.abs(y[start:stop]) > level * sigma
+    # The first run of run_n samples beyond the level, of one sign.
+    sign = np.sign(y[start:stop])
+    run = np.convolve((big & (sign > 0)).astype(float), np.ones(run_n), 'valid') >= run_n
+    run_neg = np.convolve((big & (sign < 0)).astype(float), np.ones(run_n), 'valid') >= run_n
+    first = [int(np.argmax(r)) for r in (run, run_neg) if r.size and r.any()]
+    if not first:
+        raise SignalError('no de-stress excursion in the coherent ensemble')
+    k = start + min(first)
+    z = math.copysign(1.0, y[k]) * y
+    # The hump's first peak, then its leading edge extrapolated to zero through its quarter
+    # and half heights: the load falls from the entry corner with a rate rising linearly
+    # from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset; physics.md A3).
+    peak = k
+    while peak + 1 < stop and z[peak + 1] >= z[peak]:
+        peak += 1
+    edges = []
+    for fraction in (0.25, 0.5):
+        level = fraction * z[peak]
+        j = peak
+        while j > start and z[j - 1] > level:
+            j -= 1
+        edges.append(_crossing(z, j, level) if j > start else float(j))
+    return max(float(start), 2.0 * edges[0] - edges[1])
+
+
+def _coherent_entry_of(w, centres, delays, pre_n, post_n, margin_n, size, fs_hz, low_hz,
+                       start, stop, pivot_s, opt):
+    """Return :func:`coherent_entry` for a set of passes, or None when none stands out."""
+    mean_spec, mean_n = coherent_mean_spectrum(w, centres, delays, pre_n + margin_n,
+                                               post_n + 1 + margin_n)
+    try:
+        return coherent_entry(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz,
+                              low_hz, start, stop, pivot_s, opt.coherent_entry_level,
+                              opt.coherent_floor_share)
+    except SignalError:
+        return None
+
+
 def _noise_power(values):
     """Robust mean noise power of a squared-magnitude sequence (median / ln 2, exponential)."""
     return float(np.median(values)) / math.log(2.0) + 1e-300
@@ -407,8 +548,21 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         raise SignalError(f'only {idx0.size} complete passes in the recording: need at least '
                           f'{opt.min_passes}')
     grid = idx0[:, None] + offsets[None, :]
-    rows_hi = e_t[grid]
-    ens_hi = rows_hi.mean(axis=0)
+    delays = np.zeros(idx0.size)
+    if opt.coherent:
+        # Sub-sample alignment of the passes on their own impact waveform: the ensembles below
+        # are then sharp to about one sample, where the located envelope peaks scatter by
+        # several (impact-to-impact jitter of the envelope maximum under noise).
+        align_n = max(8, int(round(2.0 * pivot_s * fs_hz)) + 4)
+        delays = fractional_delays(w, idx0, min(align_n, pre_n), min(align_n + 4, post_n))
+        shift = np.rint(delays).astype(int)
+        ok_shift = (idx0 + shift - pre_n >= 0) & (idx0 + shift + post_n < n)
+        shift = np.where(ok_shift, shift, 0)
+        delays = np.where(ok_shift, delays, 0.0)
+        grid = grid + shift[:, None]
+        delays = delays - shift
+        idx0 = idx0 + shift
+    ens_hi = e_t[grid].mean(axis=0)
     i_peak = int(np.searchsorted(offsets, 0))
     # The main impact in the timing band, near the located one (the kurtogram band may peak a
     # little later than the burst in the wider timing band).
@@ -446,6 +600,15 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                           'sample rate to time')
     entry_i, entry_snr = _locate_entry(p_lo, start, stop, exit_i, n, fs_hz, entry_band,
                                        pivot_s, opt)
+    if opt.coherent:
+        # The de-stress onset from the coherent mean of the aligned passes, where the noise
+        # has fallen by their number (the low-band reading above remains the gate that an
+        # entry stands out, and the fallback).
+        margin_n = max(16, int(0.5 * period_n))
+        coherent_args = (pre_n, post_n, margin_n, offsets.size, fs_hz, entry_band[0], start,
+                         int(math.floor(exit_i)) - 1, pivot_s, opt)
+        coherent = _coherent_entry_of(w, idx0, delays, *coherent_args)
+        entry_i = coherent if coherent is not None else entry_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
         raise SignalError(f'entry-to-exit gap is {ensemble_gap_n:.1f} samples: not resolvable '
@@ -455,16 +618,18 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     e0 = int(round(entry_i))
     seg = slice(max(0, e0 - half_n), min(stop + guard_n, e0 + 4 * half_n))
     template = ens_lo[seg]
-    x0 = int(round(exit_i))
-    seg_hi = slice(max(0, x0 - half_n), min(offsets.size, i_peak + half_n))
-    template_hi = ens_hi[seg_hi] - base_hi
     lags = np.arange(-half_n, half_n + 1)
     entry_lag = np.zeros(idx0.size)
     exit_lag = np.zeros(idx0.size)
     good = np.ones(idx0.size, dtype=bool)
-    for rows, tmpl, part, lag_out, complex_rows in (
-            (rows_lo, template, seg, entry_lag, True),
-            (rows_hi - base_hi, template_hi, seg_hi, exit_lag, False)):
+    refine = [(rows_lo, template, seg, entry_lag, True)]
+    if opt.coherent:
+        exit_lag[:] = delays
+    else:
+        x0 = int(round(exit_i))
+        seg_hi = slice(max(0, x0 - half_n), min(offsets.size, i_peak + half_n))
+        refine.append((e_t[grid] - base_hi, ens_hi[seg_hi] - base_hi, seg_hi, exit_lag, False))
+    for rows, tmpl, part, lag_out, complex_rows in refine:
         ok_lags = lags[(part.start + lags >= 0) & (part.stop + lags <= offsets.size)]
         if ok_lags.size == 0 or tmpl.size == 0:
             continue
@@ -487,12 +652,17 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # Consistency: the same entry search on the odd and on the even passes' ensembles.
     halves = []
     for part in (slice(0, None, 2), slice(1, None, 2)):
-        p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
-        try:
-            halves.append(_locate_entry(p_half, start, stop, exit_i, n, fs_hz, entry_band,
-                                        pivot_s, opt)[0])
-        except SignalError:
-            halves.append(np.inf)
+        half = None
+        if opt.coherent:
+            half = _coherent_entry_of(w, idx0[part], delays[part], *coherent_args)
+        if half is None:
+            p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
+            try:
+                half = _locate_entry(p_half, start, stop, exit_i, n, fs_hz, entry_band,
+                                     pivot_s, opt)[0]
+            except SignalError:
+                half = np.inf
+        halves.append(half)
     half_disagreement_n = abs(halves[0] - halves[1])
     strengths = e_hi[np.rint(impacts[ok]).astype(int)]
     entry_strength = np.abs(rows_lo[:, min(offsets.size - 1, max(0, int(round(entry_i))))]) ** 2

@@ -232,13 +232,15 @@ def corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker='comple
 def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_used,
                   entry_marker='completion', depth_m=None, defect_centre_angle_rad=0.0,
                   aliasing=None, sample_period_s=None, shaft_mass_kg=1.0,
-                  model_fraction=0.2):
+                  model_fraction=0.2, event_timing_s=None):
     """
     Baseline and corrected size with uncertainty and the aliasing decision.
 
     ``aliasing`` is ``(beyond_one_spacing, score)`` from :func:`aliasing_decision` (None: not
-    beyond). The uncertainty combines the standard error of the mean gap, the timing resolution
-    (a quarter sample) and the change of the correction when the deflections and the shaft
+    beyond). The uncertainty combines the standard error of the mean gap, the event markers'
+    own timing uncertainty ``event_timing_s`` (None: a quarter sample) carried through the
+    corrected size's sensitivity to the gap (large for short spalls, where the correction
+    grows with the gap), and the change of the correction when the deflections and the shaft
     mass are off by +-``model_fraction``.
     """
     args = (entry_marker, depth_m, defect_centre_angle_rad)
@@ -250,7 +252,13 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
                                  extra_spacings=1, shaft_mass_kg=shaft_mass_kg)
     speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
     sem_s = 1.2533 * gap_spread_s / math.sqrt(max(passes_used, 1))
-    resolution_s = 0.25 * (sample_period_s or 0.0)
+    timing_s = event_timing_s if event_timing_s is not None else 0.25 * (sample_period_s or 0.0)
+    timing_m = 0.0
+    if timing_s > 0.0:
+        ends = [corrected_size_m(bearing, max(gap_s + sign * timing_s, 0.0), shaft_hz,
+                                 deflections, *args, shaft_mass_kg=shaft_mass_kg)[0]
+                for sign in (-1.0, 1.0)]
+        timing_m = 0.5 * abs(ends[1] - ends[0])
     spread = []
     for factor in (1.0 - model_fraction, 1.0 + model_fraction):
         changed = OperatingDeflections(factor * deflections.approach_m,
@@ -261,14 +269,15 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         spread.append(corrected_size_m(bearing, gap_s, shaft_hz, changed, *args,
                                        shaft_mass_kg=factor * shaft_mass_kg)[0])
     model = 0.5 * abs(spread[1] - spread[0])
-    uncertainty = math.sqrt((speed * sem_s) ** 2 + (speed * resolution_s) ** 2 + model ** 2)
+    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * gap_s, baseline_m=base,
         corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base + spacing_m,
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,
-        details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s})
+        details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s,
+                 'event_timing_uncertainty_m': timing_m})
 
 
 def aliasing_decision(decision):

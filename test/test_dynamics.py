@@ -171,6 +171,13 @@ def test_truth_events_are_ordered_and_inside_the_defect():
     assert np.all(truth['exit_times_s'] > truth['entry_times_s'])
     assert np.all(truth['exit_angles_rad'] < centre + half)
     assert np.all(truth['peak_exit_force_n'] > 0.0)
+    # The re-stress (exit-corner load back to half the entry load) follows the first contact
+    # and completes well within the pass.
+    restress = truth['restress_times_s']
+    assert np.isfinite(restress).mean() > 0.9
+    ok = np.isfinite(restress)
+    assert np.all(restress[ok] >= truth['exit_times_s'][ok])
+    assert np.all(restress[ok] - truth['exit_times_s'][ok] < 0.5 / params.shaft_hz)
     # One pass per element spacing in time: element indices cycle downwards.
     steps = np.diff(truth['element_index']) % params.bearing.n_elements
     assert np.all(steps == params.bearing.n_elements - 1)

@@ -45,3 +45,63 @@ def test_noise_alone_or_low_rate_raises_signal_error():
     x, _, _ = spall_signal(FS, 1.0, PASS_HZ, 1e-3, PIVOT_S)
     with pytest.raises(SignalError, match='too low'):
         ev.detect_events(x[::40], FS / 40, 1.0 / PASS_HZ)
+
+
+def _ringing(n, at, fs_hz=FS, f_hz=15000.0, decay_s=2e-4):
+    """Return a decaying 15 kHz impulse response starting at fractional sample ``at``."""
+    t = (np.arange(n) - at) / fs_hz
+    return np.exp(-np.clip(t, 0.0, None) / decay_s) * np.sin(2 * np.pi * f_hz * t) * (t >= 0)
+
+
+def test_fractional_delays_recover_sub_sample_shifts():
+    rng = np.random.default_rng(7)
+    true = rng.uniform(-2.0, 2.0, 30)
+    centres = 200 + 400 * np.arange(true.size)
+    x = np.zeros(centres[-1] + 400)
+    for c, d in zip(centres, true):
+        x += _ringing(x.size, c + d)
+    x += rng.normal(0.0, 0.05, x.size)
+    delays = ev.fractional_delays(x, centres, 16, 48)
+    # Delays are relative (median 0): compare after removing the median of the truth.
+    assert np.max(np.abs(delays - (true - np.median(true)))) < 0.15
+
+
+def _hump(i, onset, pivot_n):
+    u = np.clip((i - onset) / pivot_n, 0.0, 1.0)
+    return u * np.sqrt(1.0 - u * u)
+
+
+def _hump_ensemble(onset, pivot_n, size=600, noise=0.02, ripple=0.0, seed=3):
+    """
+    Return the coherent-mean spectrum of a whitened de-stress hump starting at ``onset``.
+
+    The hump u sqrt(1 - u^2) (the load rate over the entry corner) is followed by the swing
+    back of opposite sign that a whitened (zero-mean) signal shows after it.
+    """
+    rng = np.random.default_rng(seed)
+    i = np.arange(size)
+    y = _hump(i, onset, pivot_n) - 0.5 * _hump(i, onset + 1.5 * pivot_n, 2 * pivot_n)
+    y += ripple * np.sin(2 * np.pi * i / 37.0)
+    y += rng.normal(0.0, noise, size)
+    return np.fft.rfft(y), size
+
+
+@pytest.mark.parametrize('pivot_n', [5, 12, 40])
+def test_coherent_entry_reads_the_de_stress_onset(pivot_n):
+    # As the estimator calls it: high-pass edge at the entry band's lower edge, 0.05 x
+    # (2 / pivot).
+    spec, size = _hump_ensemble(400.3, pivot_n)
+    entry = ev.coherent_entry(spec, size, slice(0, size), FS, 0.1 * FS / pivot_n, 0,
+                              400 + 3 * pivot_n, pivot_n / FS)
+    assert entry == pytest.approx(400.3, abs=1.0)
+
+
+def test_coherent_entry_ignores_a_clean_ripple_and_refuses_without_a_hump():
+    # A noise-free record's own small ripple is no de-stress (the noise floor is floored at a
+    # share of the largest excursion).
+    spec, size = _hump_ensemble(400.0, 10, noise=0.0, ripple=0.005)
+    entry = ev.coherent_entry(spec, size, slice(0, size), FS, 200.0, 0, 410, 10 / FS)
+    assert entry == pytest.approx(400.0, abs=1.0)
+    flat = np.fft.rfft(np.random.default_rng(1).normal(0.0, 1.0, 600))
+    with pytest.raises(SignalError):
+        ev.coherent_entry(flat, 600, slice(0, 600), FS, 200.0, 0, 410, 10 / FS)

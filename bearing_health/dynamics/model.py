@@ -119,7 +119,8 @@ PREV_QO = 19
 THETA = 20
 COS_OFF = 21
 SIN_OFF = 22
-N_ELF = 23
+R_T = 23
+N_ELF = 24
 
 # --- per-element int data -----------------------------------------------------------------
 DYN = 0
@@ -138,7 +139,8 @@ EV_EXIT_TH = 4
 EV_DESTRESS_T = 5
 EV_PEAK_Q = 6
 EV_ENTRY_Q = 7
-N_EV = 8
+EV_RESTRESS_T = 8
+N_EV = 9
 
 STATUS_OK = 0
 STATUS_NAN = 1
@@ -150,6 +152,9 @@ INV_TWO_PI = 1.0 / TWO_PI
 N_LIN = 16
 LIN_SIZE = N_LIN + 16
 DESTRESS_FRACTION = 0.1
+# Re-stress marker: the exit-corner load reaches this share of the load the element had
+# at entry (the part of the re-stress that a vibration burst shows, for diagnosis).
+RESTRESS_FRACTION = 0.5
 
 
 @numba.njit(cache=True, inline='always')
@@ -528,6 +533,7 @@ def _track(j, rel, t_prev, h, theta, pen, wall_pen, q_out, elf, eli, cfg, rho, g
         elf[j, E_TH] = _wrap(cfg[CENTRE] + entry_rel)
         elf[j, E_Q] = elf[j, PREV_QO]
         elf[j, D_T] = np.nan
+        elf[j, R_T] = np.nan
         elf[j, PREV_NT] = -1.0
         eli[j, PSTATE] = 2
         state = 2
@@ -549,12 +555,15 @@ def _track(j, rel, t_prev, h, theta, pen, wall_pen, q_out, elf, eli, cfg, rho, g
             elf[j, X_T] = t_prev + frac * h
             elf[j, X_TH] = _wrap(theta - cfg[OMEGA_C] * (1.0 - frac) * h)
             elf[j, PEAK] = q_out
+            elf[j, R_T] = np.nan
             eli[j, PSTATE] = 3
         else:
             elf[j, PREV_NT] = wall_pen  # exit-wall approach of the previous sub-step
     elif state == 3:
         if q_out > elf[j, PEAK]:
             elf[j, PEAK] = q_out
+        if math.isnan(elf[j, R_T]) and q_out >= RESTRESS_FRACTION * elf[j, E_Q]:
+            elf[j, R_T] = t_prev + h
     elf[j, PREV_REL] = rel
     elf[j, PREV_PEN] = pen
     elf[j, PREV_QO] = q_out
@@ -572,6 +581,7 @@ def _finish_pass(j, elf, events, n_events):
     events[n_events, EV_DESTRESS_T] = elf[j, D_T]
     events[n_events, EV_PEAK_Q] = elf[j, PEAK]
     events[n_events, EV_ENTRY_Q] = elf[j, E_Q]
+    events[n_events, EV_RESTRESS_T] = elf[j, R_T]
     return n_events + 1
 
 

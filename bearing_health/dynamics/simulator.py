@@ -25,7 +25,8 @@ MACRO_OMEGA_DT = 0.55  # RK4: phase error (omega H)^5 / 120 per step, stable to 
 ELEMENT_OMEGA_DT = 0.45
 UNCHANGED = object()
 TRUTH_KEYS = ('element_index', 'entry_times_s', 'entry_angles_rad', 'exit_times_s',
-              'exit_angles_rad', 'destress_times_s', 'peak_exit_force_n', 'entry_force_n')
+              'exit_angles_rad', 'destress_times_s', 'peak_exit_force_n', 'entry_force_n',
+              'restress_times_s')
 
 
 @dataclass(frozen=True)
@@ -434,7 +435,7 @@ class Simulator:
         for j in range(self._z):
             if self.eli[j, mdl.PSTATE] == 3:
                 rows.append([j, *self.elf[j, [mdl.E_T, mdl.E_TH, mdl.X_T, mdl.X_TH, mdl.D_T,
-                                              mdl.PEAK, mdl.E_Q]]])
+                                              mdl.PEAK, mdl.E_Q, mdl.R_T]]])
         return _events_to_truth(np.array(rows).reshape(-1, mdl.N_EV))
 
     def _raise(self, status):
@@ -464,6 +465,7 @@ def _events_to_truth(events):
         'destress_times_s': events[:, mdl.EV_DESTRESS_T].copy(),
         'peak_exit_force_n': events[:, mdl.EV_PEAK_Q].copy(),
         'entry_force_n': events[:, mdl.EV_ENTRY_Q].copy(),
+        'restress_times_s': events[:, mdl.EV_RESTRESS_T].copy(),
     }
 
 
