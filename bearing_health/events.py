@@ -279,27 +279,32 @@ def fractional_delays(whitened, centres, before_n, after_n, max_lag_n=4.0, itera
     size = 2 * offsets.size
     spec = np.fft.rfft(seg, size, axis=1)
     freqs = np.fft.rfftfreq(size)
-    fine = size * upsample
-    lags = np.fft.fftfreq(fine, 1.0 / size)  # lag (samples) of each correlation sample
-    allowed = np.abs(lags) <= max_lag_n
+    # The correlation only at the lags searched, evaluated straight from the cross-spectrum.
+    lags = np.linspace(-max_lag_n, max_lag_n, int(round(2 * max_lag_n * upsample)) + 1)
+    weight = np.full(freqs.size, 2.0)
+    weight[0] = 1.0
+    if size % 2 == 0:
+        weight[-1] = 1.0
+    steer = weight[:, None] * np.exp(2j * math.pi * freqs[:, None] * lags[None, :])
     delays = np.zeros(centres.size)
     for _ in range(iterations):
         aligned = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
         template = aligned.mean(axis=0)
-        corr = np.fft.irfft(spec * np.conj(template)[None, :], fine, axis=1)
-        corr = np.where(allowed[None, :], corr, -np.inf)
+        corr = np.real((spec * np.conj(template)[None, :]) @ steer)
         delays = lags[np.argmax(corr, axis=1)]
         delays = delays - np.median(delays)
     return delays
 
 
-def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n):
+def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=None):
     """
     Return the rfft of the coherent mean of the delay-aligned segments, and its length.
 
     Segments ``[centre - before_n, centre + after_n)`` (zero outside the signal), each advanced
     by its fractional delay in the frequency domain, are averaged: band signals of the mean
     then come from :func:`bearing_health.signal.analytic_band_rfft` on one short spectrum.
+    With ``parts`` (a sequence of index slices or arrays), a list of the means over each part
+    is returned instead of one mean (one FFT serves them all).
     """
     pad = max(before_n, after_n)
     padded = np.pad(whitened, pad)
@@ -308,7 +313,9 @@ def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n):
     spec = np.fft.rfft(seg, axis=1)
     freqs = np.fft.rfftfreq(size)
     shifted = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
-    return shifted.mean(axis=0), size
+    if parts is None:
+        return shifted.mean(axis=0), size
+    return [shifted[part].mean(axis=0) for part in parts], size
 
 
 def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
@@ -374,11 +381,9 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     return max(float(start), 2.0 * edges[0] - edges[1])
 
 
-def _coherent_entry_of(w, centres, delays, pre_n, post_n, margin_n, size, fs_hz, low_hz,
-                       start, stop, pivot_s, opt):
-    """Return :func:`coherent_entry` for a set of passes, or None when none stands out."""
-    mean_spec, mean_n = coherent_mean_spectrum(w, centres, delays, pre_n + margin_n,
-                                               post_n + 1 + margin_n)
+def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, stop, pivot_s,
+                       opt):
+    """Return :func:`coherent_entry` for one coherent mean, or None when none stands out."""
     try:
         return coherent_entry(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz,
                               low_hz, start, stop, pivot_s, opt.coherent_entry_level,
@@ -605,9 +610,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         # has fallen by their number (the low-band reading above remains the gate that an
         # entry stands out, and the fallback).
         margin_n = max(16, int(0.5 * period_n))
-        coherent_args = (pre_n, post_n, margin_n, offsets.size, fs_hz, entry_band[0], start,
+        means, mean_n = coherent_mean_spectrum(
+            w, idx0, delays, pre_n + margin_n, post_n + 1 + margin_n,
+            parts=(slice(None), slice(0, None, 2), slice(1, None, 2)))
+        coherent_args = (mean_n, margin_n, offsets.size, fs_hz, entry_band[0], start,
                          int(math.floor(exit_i)) - 1, pivot_s, opt)
-        coherent = _coherent_entry_of(w, idx0, delays, *coherent_args)
+        coherent = _coherent_entry_of(means[0], *coherent_args)
         entry_i = coherent if coherent is not None else entry_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
@@ -651,10 +659,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     mad = 1.4826 * float(np.median(np.abs(gaps - np.median(gaps))))
     # Consistency: the same entry search on the odd and on the even passes' ensembles.
     halves = []
-    for part in (slice(0, None, 2), slice(1, None, 2)):
+    for k, part in enumerate((slice(0, None, 2), slice(1, None, 2))):
         half = None
         if opt.coherent:
-            half = _coherent_entry_of(w, idx0[part], delays[part], *coherent_args)
+            half = _coherent_entry_of(means[1 + k], *coherent_args)
         if half is None:
             p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
             try:
