@@ -4,7 +4,7 @@ One-spacing aliasing decision: is an outer-race spall shorter or longer than 2 p
 When the spall is longer than one element spacing phi, element k+1 enters before element k
 leaves, so the entry -> exit timing reads theta_d mod phi (physics.md D5, F12): timing alone
 cannot tell a 10 deg from a 50 deg spall on the 6205. This module decides from one vibration
-channel with two features that timing cannot give, both ratios measured within the signal
+channel with features that timing cannot give, all ratios measured within the signal
 itself so that the unknown sensor / housing transfer function cancels to first order:
 
 1. **Stiffness-state frequency ratio** (physics.md D5 (i)/(ii)). Each pass alternates between
@@ -25,11 +25,33 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    over its running minimum in the rest window (a ratio within one band: transfer-function
    free; the exit's ring-down only decays). It is one-sided: its presence says "beyond", its
    absence says nothing.
+3. **The same ratio from windows too short for linear prediction** (a second reading). The
+   state with the long windows gives the mode (the spectral peak of its windows near the
+   linear-prediction mode, or the strongest peak when linear prediction finds no pair);
+   each hypothesis then fixes the mode frequency in the other state. One damped mode of that
+   fixed frequency, with free amplitude and phase per window (no offset term), is fitted to
+   every short window; the residual over all windows, scanned over the ratio, gives the best
+   ratio and which hypothesis fits better, with its significance from blocks of passes. It
+   works from one period of the mode per window (linear prediction needs 2.5).
+
+**How a reading decides** (physics.md D4/D5, Rayleigh's quotient). The structure around the
+bearing (shaft bending, housing compliance, masses) takes a share of the modal strain
+energy, so it can only compress the bearing's frequency shift: a reading is c x the
+prediction with c in ``compression_range`` (default 0.75 .. 1.05: the bearing holds at least
+three quarters of the shaft mode's strain energy). The longer hypothesis also allows more
+shift (down to 1.6 x its prediction: beyond that the mode is taken as spurious). A reading
+decides only when it lies within one standard deviation of one hypothesis's range and at
+least one clear of the other's, whose edge already is its most compressed case; a reading
+with less shift than the shorter hypothesis allows decides nothing. Closely spaced
+predictions (the nu209 roller, about 0.86 / 0.82) therefore decide "longer" when the reading
+shows more shift than a compressed shorter spall could, and seldom "shorter". The two
+readings must not lean to opposite sides; the linear-prediction reading counts only when its
+mode is the spectral peak of the long windows (within 8 %).
 
 The decision is ``None`` (undetermined) with a reason whenever the evidence is weak: too few
-passes, stiffness windows shorter than ``min_cycles`` (2.5) periods of the mode, no stiffness
-modulation seen, or a measured ratio between the two predictions (confidence below
-``min_confidence``).
+passes, stiffness windows under one period of the mode, no stiffness modulation seen,
+readings between the hypotheses or disagreeing, a fitted mode that explains under half the
+short windows' energy or is not consistent over the blocks of passes.
 """
 
 from dataclasses import dataclass, replace
@@ -52,6 +74,8 @@ MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
 MAX_PAIR_DAMPING = 0.25
 MODE_AGREEMENT = 0.08  # linear-prediction mode vs the spectral peak, fraction
+FINE_BAND_FACTOR = 2.0  # top of the fixed-mode fits' band / top of the mode band
+FIT_BAND_FRACTION = 0.6  # highest fixed-mode frequency / top of the mode band
 SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spurious mode
 SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
@@ -312,16 +336,20 @@ def _band_sos(fs_hz, top_hz):
 
 def _low_band(x, fs_hz, band_hz):
     """
-    Return ``(y, fd, y_fine, f_fine)``: the shaft-mode band, decimated twice.
+    Return ``(y, fd, (y_fine, f_fine, top_fine_hz))``: the shaft-mode band, and a wider one.
 
-    ``y`` has about 2.5 samples per period of the band's top edge (linear prediction),
-    ``y_fine`` about 5 (the fixed-mode fits of short windows).
+    ``y`` has about 2.5 samples per period of the band's top edge (linear prediction). The
+    fixed-mode fits want the mode well inside the pass band, so ``y_fine`` reaches
+    ``FINE_BAND_FACTOR`` x higher (at most 0.4 fs), at about 2.5 samples per its top period.
     """
     top = min(band_hz[1], 0.4 * fs_hz)
-    full = sps.sosfiltfilt(_band_sos(float(fs_hz), float(top)), x)
+    low = sps.sosfiltfilt(_band_sos(float(fs_hz), float(top)), x)
     q = max(1, int(fs_hz // (2.5 * top)))
-    q_fine = max(1, int(fs_hz // (5.0 * top)))
-    return full[::q], fs_hz / q, full[::q_fine], fs_hz / q_fine
+    top_fine = min(FINE_BAND_FACTOR * top, 0.4 * fs_hz)
+    fine = low if top_fine <= top else sps.sosfiltfilt(_band_sos(float(fs_hz),
+                                                                 float(top_fine)), x)
+    q_fine = max(1, int(fs_hz // (2.5 * top_fine)))
+    return low[::q], fs_hz / q, (fine[::q_fine], fs_hz / q_fine, top_fine)
 
 
 def _segments(y, fs_hz, windows, order):
@@ -365,19 +393,24 @@ def _segment_modes(segments, fs_hz, order):
                             design.T @ np.concatenate(rhs))
     except np.linalg.LinAlgError:
         return []
-    poles = np.roots(np.concatenate(([1.0], -a)))
-    upper = [p for p in poles if p.imag > 1e-9]
+    # Roots of z^p - a_1 z^(p-1) - ... - a_p: eigenvalues of the companion matrix.
+    companion = np.zeros((order, order))
+    companion[0, :] = a
+    companion[np.arange(1, order), np.arange(order - 1)] = 1.0
+    poles = np.linalg.eigvals(companion)
+    upper = [complex(p) for p in poles if p.imag > 1e-9]
     if not upper:
         return []
-    allp = np.array(upper + [np.conj(p) for p in upper])
+    allp = np.array(upper + [p.conjugate() for p in upper])
     # Modal amplitudes per segment by least squares on the modes z^n (Prony), all segments at
     # once: normal equations G c = V^H s with G_ab = sum_n conj(z_a)^n z_b^n in closed form.
     lengths = np.array([seg.size for seg in segments])
     longest = int(lengths.max())
     padded = np.zeros((len(segments), longest))
-    for i, seg in enumerate(segments):
-        padded[i, :seg.size] = seg
-    powers = allp[None, :] ** np.arange(longest)[:, None]
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    rows_i = np.repeat(np.arange(len(segments)), lengths)
+    padded[rows_i, np.arange(joined.size) - np.repeat(starts, lengths)] = joined
+    powers = np.vander(allp, longest, increasing=True).T
     rhs_v = padded @ np.conj(powers)
     q = np.conj(allp)[:, None] * allp[None, :]
     gram = _geometric_sum(q[None, :, :], lengths[:, None, None])
@@ -642,6 +675,13 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     if peak is None:
         return None, 'no spectral peak of the mode in the long windows'
     f_long = peak
+    # The fit takes the band-passed mode for a free damped sinusoid: keep the frequencies it
+    # tries (the short state's, over both hypotheses) well inside the pass band.
+    top_hz = fine[2]
+    highest = f_long if gap_is_short else f_long / math.exp(SPURIOUS_FACTOR * log_ratios[1])
+    if highest > FIT_BAND_FRACTION * top_hz:
+        return None, (f'the mode ({f_long:.0f} Hz) is too near the top of the band '
+                      f'({top_hz:.0f} Hz) for a fixed-mode fit')
     try:
         found = _short_window_score(fine[0], fine[1], rows, gap_is_short, f_long, zeta,
                                     log_ratios, options, pivot_s, margin_s)
@@ -922,7 +962,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     evidence['rest_burst_threshold'] = opt.burst_threshold if burst is None else burst[1]
 
     # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
-    y, fd, y_fine, f_fine = _low_band(x, fs_hz, opt.mode_band_hz)
+    y, fd, fine = _low_band(x, fs_hz, opt.mode_band_hz)
     entry_guard = max(1.5 / fd, half_width / omega_c)
     gap_windows = [(a + entry_guard + margin_s, b - margin_s) for a, b, _ in rows]
     rest_windows = [(b + 1.5 / fd + margin_s, c - 1.5 / fd - margin_s) for _, b, c in rows]
@@ -1000,7 +1040,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             # The fixed-mode fit of the shorter state's windows: a second reading of the same
             # ratio, and the only one when the windows are too short for linear prediction.
             free, short_note = _short_window_decision(
-                (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows), short_gap,
+                fine, y, fd, rows, (gap_windows, rest_windows), short_gap,
                 lp_modes, dampings, (lr_s, lr_l), opt, half_width / omega_c, margin_s,
                 evidence)
             fallback = False
@@ -1018,7 +1058,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         # Linear prediction found no usable pair of modes: the fixed-mode fit alone, on the
         # long windows' strongest spectral peak (its gates refuse a mode that does not shift).
         free, short_note = _short_window_decision(
-            (y_fine, f_fine), y, fd, rows, (gap_windows, rest_windows), gap_len <= rest_len,
+            fine, y, fd, rows, (gap_windows, rest_windows), gap_len <= rest_len,
             None, None, (lr_s, lr_l), opt, half_width / omega_c, margin_s, evidence)
         freq_score, source, note = _combine_readings(None, free, short_note, '', (lr_s, lr_l),
                                                      opt)

@@ -5,10 +5,14 @@ Simulates outer-race spalls shorter and longer than one element spacing (the ali
 L and L + phi have the same entry -> exit timing) on the 6205 over speeds, loads and noise, and
 on the nu209 roller preset, away from the boundary (|L / phi - 1| > 0.1). For each case the
 decision is made twice: with the simulator's event times (as the estimator hands them over)
-and with the module's own synchronisation. Prints the decision accuracy (correct over all
-cases, undetermined counting as not correct), the coverage and the accuracy of the decided
-cases, and the separation of each feature: the measured shaft-mode frequency ratio per class
-against its predictions (mean, spread, d'), and how often the rest-window burst fires.
+and with the module's own synchronisation. A second, smaller set varies what the decision
+must not depend on (shaft and pedestal masses and stiffness, the measurement point, the
+sensor resonance, spall depth, slip, noise, a spall off the load-zone centre), drawn at
+random with a fixed seed. Prints the decision accuracy (correct over all cases, undetermined
+counting as not correct), the coverage, the wrong decisions, which feature decided, and the
+separation of each feature: the shaft-mode frequency ratio per class read by linear
+prediction and by the fixed-mode fit against its predictions (mean, spread, d'), and how
+often the rest-window burst fires; and the time per decision.
 """
 
 import itertools
@@ -36,14 +40,44 @@ def _grid(quick):
     return list(ball) + list(roller)
 
 
-def _simulate(name, length_deg, rpm, load_n, snr_db, seed):
+def _unseen_grid(quick):
+    """Random cases over what the decision must not depend on (fixed seed)."""
+    rng = np.random.default_rng(7)
+    cases = []
+    for k in range(8 if quick else 32):
+        name = 'nu209' if k % 4 == 3 else '6205'
+        phi_deg = math.degrees(preset(name).element_spacing_rad)
+        frac = rng.uniform(0.25, 0.85) if k % 2 else rng.uniform(1.15, 1.8)
+        structure = {}
+        if k % 3 == 1:
+            structure = {'shaft_mass_kg': float(rng.uniform(0.7, 2.5)),
+                         'pedestal_mass_kg': float(rng.uniform(3.0, 15.0)),
+                         'pedestal_stiffness_n_per_m': float(np.exp(rng.uniform(
+                             math.log(3e7), math.log(3e8))))}
+        elif k % 3 == 2:
+            structure = {'measurement_point': 'pedestal',
+                         'resonator_stiffness_n_per_m': float(rng.uniform(2e9, 9e9))}
+        cases.append({'name': name, 'length_deg': frac * phi_deg,
+                      'rpm': float(rng.uniform(500.0, 3600.0)),
+                      'load_n': float(np.exp(rng.uniform(math.log(400.0), math.log(
+                          6000.0 if name == '6205' else 9000.0)))),
+                      'snr_db': float(rng.uniform(10.0, 25.0)),
+                      'depth_m': float(rng.uniform(0.3, 1.0)) * 1e-3,
+                      'slip': float(rng.uniform(0.005, 0.02)),
+                      'centre_rad': math.radians(float(rng.uniform(-8.0, 8.0))) if k % 5 == 0
+                      else 0.0, 'structure': structure})
+    return cases
+
+
+def _simulate(name, length_deg, rpm, load_n, snr_db, seed, depth_m=0.5e-3, slip=0.01,
+              centre_rad=0.0, structure=None):
     from bearing_health.dynamics import simulate, SimulationParams
     bearing = preset(name)
     defect = OuterRaceDefect(length_m=math.radians(length_deg) * bearing.outer_race_radius_m,
-                             depth_m=0.5e-3)
+                             depth_m=depth_m, centre_angle_rad=centre_rad)
     params = SimulationParams(bearing=bearing, defect=defect, shaft_rpm=rpm,
-                              radial_load_n=load_n, slip_fraction=0.01, snr_db=snr_db,
-                              seed=seed)
+                              radial_load_n=load_n, slip_fraction=slip, snr_db=snr_db,
+                              seed=seed, **(structure or {}))
     bpfo = fault_frequencies(bearing, rpm / 60.0).bpfo_hz
     return bearing, simulate(params, max(0.3, 45.0 / bpfo))
 
@@ -66,13 +100,24 @@ def _summary(label, rows):
     acc_decided = 100.0 * correct / len(decided) if decided else float('nan')
     print(f'  {label:<34} correct {correct:3d}/{total:<3d} = {100.0 * correct / total:5.1f} % '
           f'| decided {len(decided):3d} ({100.0 * len(decided) / total:5.1f} %), of which '
-          f'{acc_decided:5.1f} % correct (target >= 95 % correct)')
+          f'{acc_decided:5.1f} % correct; wrong {len(decided) - correct} '
+          f'(target >= 95 % correct, none wrong)')
+
+
+def _sources(rows):
+    counts = {}
+    for r in rows:
+        counts[r['source']] = counts.get(r['source'], 0) + 1
+    return ', '.join(f'{k} {v}' for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
 
 
 def _separation(rows):
     _ratio_separation(rows, 'all cases')
     resolved = [r for r in rows if r['cycles'] >= 2.5]
     _ratio_separation(resolved, 'windows >= 2.5 mode periods')
+    _ratio_separation(rows, 'fixed-mode fit, all cases', key='free_ratio')
+    short = [r for r in rows if r['cycles'] < 2.5]
+    _ratio_separation(short, 'fixed-mode fit, windows < 2.5 periods', key='free_ratio')
     fires_long = [r['burst'] >= r['burst_thr'] for r in rows if r['long']]
     burst_short = [r['burst'] for r in rows if not r['long'] and np.isfinite(r['burst'])]
     if fires_long:
@@ -81,12 +126,12 @@ def _separation(rows):
               f'(threshold >= {min(r["burst_thr"] for r in rows):.2f})')
 
 
-def _ratio_separation(rows, label):
+def _ratio_separation(rows, label, key='ratio'):
     def stats(values):
         v = np.array([x for x in values if np.isfinite(x)])
         return (float(np.mean(v)), float(np.std(v)), v.size) if v.size else (math.nan,) * 3
-    short = stats(math.log(r['ratio']) for r in rows if not r['long'])
-    long_ = stats(math.log(r['ratio']) for r in rows if r['long'])
+    short = stats(math.log(r[key]) for r in rows if not r['long'])
+    long_ = stats(math.log(r[key]) for r in rows if r['long'])
     pred_s = stats(math.log(r['pred_short']) for r in rows)
     pred_l = stats(math.log(r['pred_long']) for r in rows)
     pooled = math.sqrt(0.5 * (short[1] ** 2 + long_[1] ** 2))
@@ -106,42 +151,71 @@ def _row(bearing, length_deg, decision):
             'pred_long': ev.get('freq_ratio_long', math.nan),
             'burst': ev.get('rest_burst_ratio', math.nan),
             'burst_thr': ev.get('rest_burst_threshold', math.inf),
-            'cycles': min(ev.get('gap_window_cycles', 0.0), ev.get('rest_window_cycles', 0.0))}
+            'cycles': min(ev.get('gap_window_cycles', 0.0), ev.get('rest_window_cycles', 0.0)),
+            'free_ratio': ev.get('short_window_ratio_measured', math.nan),
+            'short_cycles': ev.get('short_window_cycles', math.nan),
+            'source': ev.get('decided_by', 'undetermined') if decision.beyond_one_spacing
+            is not None else 'undetermined'}
+
+
+def _decide(bearing, rec, rpm, load_n, events):
+    gap = _gap_rad(bearing, rpm, rec.truth)
+    kwargs = ({'exit_times_s': rec.truth['exit_times_s'],
+               'entry_times_s': rec.truth['entry_times_s']} if events else {})
+    started = time.perf_counter()
+    decision = decide_aliasing(rec.signal, rec.fs_hz, bearing, rpm / 60.0, load_n, gap,
+                               **kwargs)
+    return decision, time.perf_counter() - started
 
 
 def run(args):
     """Print aliasing-decision accuracy and per-feature separation over a simulated grid."""
     quick = getattr(args, 'quick', False)
     grid = _grid(quick)
-    rows = {'events': [], 'own': []}
+    unseen = _unseen_grid(quick)
     by_bearing = {}
-    seconds = 0.0
-    calls = 0
+    unseen_rows = {}
+    times = []
     print(f'aliasing decision: {len(grid)} simulated cases (0.5 mm deep spalls, 1 % slip), '
-          f'|L/phi - 1| > 0.1')
-    with Progress(len(grid), 'aliasing grid', getattr(args, 'quiet', False)) as progress:
+          f'|L/phi - 1| > 0.1, plus {len(unseen)} on unseen structures')
+    with Progress(len(grid) + len(unseen), 'aliasing grid',
+                  getattr(args, 'quiet', False)) as progress:
         for seed, (name, length_deg, rpm, load_n, snr_db) in enumerate(grid):
             bearing, rec = _simulate(name, length_deg, rpm, load_n, snr_db, seed + 1)
             assert abs(length_deg / math.degrees(bearing.element_spacing_rad) - 1.0) > 0.1
-            gap = _gap_rad(bearing, rpm, rec.truth)
             for key, events in (('events', True), ('own', False)):
-                kwargs = ({'exit_times_s': rec.truth['exit_times_s'],
-                           'entry_times_s': rec.truth['entry_times_s']} if events else {})
-                started = time.perf_counter()
-                decision = decide_aliasing(rec.signal, rec.fs_hz, bearing, rpm / 60.0, load_n,
-                                           gap, **kwargs)
-                seconds += time.perf_counter() - started
-                calls += 1
-                row = _row(bearing, length_deg, decision)
-                rows[key].append(row)
-                by_bearing.setdefault((name, key), []).append(row)
+                decision, seconds = _decide(bearing, rec, rpm, load_n, events)
+                times.append(seconds)
+                by_bearing.setdefault((name, key), []).append(_row(bearing, length_deg,
+                                                                   decision))
+            progress.update(1)
+        for k, case in enumerate(unseen):
+            bearing, rec = _simulate(case['name'], case['length_deg'], case['rpm'],
+                                     case['load_n'], case['snr_db'], 9000 + k,
+                                     depth_m=case['depth_m'], slip=case['slip'],
+                                     centre_rad=case['centre_rad'],
+                                     structure=case['structure'])
+            for key, events in (('events', True), ('own', False)):
+                decision, seconds = _decide(bearing, rec, case['rpm'], case['load_n'], events)
+                times.append(seconds)
+                unseen_rows.setdefault((case['name'], key), []).append(
+                    _row(bearing, case['length_deg'], decision))
             progress.update(1)
     print('decision accuracy (undetermined counts as not correct):')
     for (name, key), group in sorted(by_bearing.items()):
         label = f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
         _summary(label, group)
+    print('  unseen structures (random masses, stiffness, measurement point, depth, slip, '
+          'noise, centre):')
+    for (name, key), group in sorted(unseen_rows.items()):
+        label = f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
+        _summary(label, group)
+    for (name, key), group in sorted(by_bearing.items()):
+        if key == 'events':
+            print(f'  decided by ({name}, event times given): {_sources(group)}')
     for name in sorted({n for n, _ in by_bearing}):
         print(f'  feature separation, {name} (event times given):')
         _separation(by_bearing[(name, 'events')])
-    print(f'decision time: {1e3 * seconds / max(calls, 1):.1f} ms per call (mean)')
+    print(f'decision time: {1e3 * float(np.mean(times)):.1f} ms per call (mean), '
+          f'{1e3 * float(np.median(times)):.1f} ms (median), {len(times)} calls')
     return 0
