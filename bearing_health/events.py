@@ -318,6 +318,21 @@ def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=N
     return [shifted[part].mean(axis=0) for part in parts], size
 
 
+def _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, floor_share):
+    """Return the whitened coherent mean above ``low_hz`` (window ``crop``) and its noise."""
+    # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
+    # reshape a long hump).
+    ramp = np.clip(np.fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
+    y = _smooth(np.fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
+                3)[crop]
+    quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
+    # The noise deviation, floored at a small share of the largest excursion before the exit
+    # (a clean record's own slow ripple is no de-stress).
+    sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
+                floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
+    return y, sigma
+
+
 def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
                    floor_share=0.02):
     """
@@ -332,17 +347,9 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     taken and its leading edge extrapolated to zero. Raises :class:`SignalError` when none
     stands out. ``low_hz`` removes the slow synchronous wander of the shaft below it.
     """
-    # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
-    # reshape a long hump).
-    ramp = np.clip(np.fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
-    y = _smooth(np.fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
-                3)[crop]
     pivot_n = max(1, int(round(pivot_s * fs_hz)))
-    quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
-    # The noise deviation, floored at a small share of the largest excursion before the exit
-    # (a clean record's own slow ripple is no de-stress).
-    sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
-                floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
+    y, sigma = _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n,
+                            floor_share)
     # The previous pass's ring-down: the search starts after the first quiet stretch, two
     # pivots and half a period of the slowest ringing the band passes (a zero crossing of
     # that ring-down is no calm).
@@ -616,6 +623,20 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         coherent_args = (mean_n, margin_n, offsets.size, fs_hz, entry_band[0], start,
                          int(math.floor(exit_i)) - 1, pivot_s, opt)
         coherent = _coherent_entry_of(means[0], *coherent_args)
+        if coherent is None:
+            # Fallback to the low-band entry, provided a de-stress excursion does follow it in
+            # the coherent mean (else the gap is not resolved: a short spall at high speed
+            # whose de-stress and exit merge).
+            pivot_n = max(1, int(round(pivot_s * fs_hz)))
+            y, sigma = _entry_trace(means[0], mean_n, slice(margin_n, margin_n + offsets.size),
+                                    fs_hz, entry_band[0], start, stop, pivot_n,
+                                    opt.coherent_floor_share)
+            e0 = max(int(math.floor(entry_i)), 0)
+            near = np.abs(y[e0:min(stop, e0 + 2 * pivot_n + 2)])
+            if not near.size or near.max() < opt.coherent_entry_level * sigma:
+                raise SignalError('no de-stress follows the entry reading before the exit: '
+                                  'the entry-to-exit gap is not resolved at '
+                                  f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
