@@ -111,8 +111,9 @@ class AliasingOptions:
         Uncertainty of the quasi-static prediction itself (gap angle, state averaging), as a
         fraction of each hypothesis's predicted log frequency ratio.
     min_short_cycles : float
-        Shortest short window, in periods of the hypothesised mode, for the fixed-mode fit
-        that replaces linear prediction when the windows are under ``min_cycles``.
+        Shortest window of the shorter state, in periods of the slowest hypothesised mode,
+        for the fixed-mode fit (a second reading of the ratio; the only one when the windows
+        are under ``min_cycles``).
     min_short_t : float
         Least block t value of that fit's log residual ratio for it to count.
     compression_range : (float, float)
@@ -120,7 +121,9 @@ class AliasingOptions:
         frequency shift (measured log ratio = c x predicted). Rayleigh's quotient bounds it by
         1 (a compliance in series with the bearing only takes a share of the modal strain
         energy); the upper end allows for the finite stiffness step, the lower end is the
-        assumed least share of the bearing in the shaft mode's strain energy.
+        assumed least share of the bearing in the shaft mode's strain energy (default 0.75:
+        a heavier shaft on a stiff roller bearing in a compliant housing reached about 0.77
+        in the simulator).
     ratio_sd_floor : float
         Smallest measurement spread of the log frequency ratio assumed.
     impact_band_hz : (float, float) or None
@@ -741,14 +744,27 @@ def _range_vote(reading, log_ratios, sd, options):
     return lean * min(3.0, 0.6 + clearance / sd), lean, ''
 
 
-def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options):
+def _clear_lean(reading, log_ratios, sd, options):
+    """Return +1 / -1 when ``reading`` is at least ``sd`` nearer the short / long range, else 0."""
+    lr_s, lr_l = log_ratios
+    c_lo, c_hi = options.compression_range
+    d_short = max(c_hi * lr_s - reading, reading - c_lo * lr_s, 0.0)
+    d_long = max(SPURIOUS_FACTOR * lr_l - reading, reading - c_lo * lr_l, 0.0)
+    if abs(d_short - d_long) < sd:
+        return 0.0
+    return 1.0 if d_short < d_long else -1.0
+
+
+def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
+                      need_support=False):
     """
     Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
 
     ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
     fixed-mode fit's log ratio or None. Either may decide; if the two lean to opposite sides
     nothing is decided; when both decide the clearer one gives the score (they are two reads
-    of one quantity, not independent evidence).
+    of one quantity, not independent evidence). ``need_support``: a decision also needs a
+    clear lean of the linear-prediction reading (its windows were too short to decide).
     """
     votes = []
     if lp_vote is not None:
@@ -770,6 +786,9 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options):
     decided = [v for v in votes if v[1][0] is not None]
     if not decided:
         return None, 'none', note
+    if need_support and not (lp_vote is not None and lp_vote[1] != 0.0):
+        return None, 'none', (f'{note}; the too-short linear-prediction reading does not '
+                              f'clearly lean the same way')
     best = max(decided, key=lambda v: abs(v[1][0]))
     source = best[0] if len(decided) == 1 else f'{best[0]} (both readings agree)'
     return best[1][0], source, note
@@ -1012,6 +1031,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         evidence['freq_ratio_log_sd_short'] = sd_s
         evidence['freq_ratio_log_sd_long'] = sd_l
         lp_vote = None
+        need_support = False
         short_gap = cycles_gap <= cycles_rest
         lp_modes = (f_rest, f_gap)
         if sep < 0.03:
@@ -1020,6 +1040,11 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         elif min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
+            # Too short to decide, not to lean: the fixed-mode fit must then find the same
+            # side as a clear lean of this reading (one sd nearer one hypothesis's range),
+            # since timing errors of the detected events bias fits of windows this short.
+            lp_vote = (None, _clear_lean(lr_m, (lr_s, lr_l), sd_l, opt), freq_note)
+            need_support = True
         elif lr_m > 0.5 * lr_s and lr_s < -0.02:
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
                          f'predicted shift)')
@@ -1053,7 +1078,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 lp_vote = (None, lp_vote[1], f'linear-prediction mode {f_lp:.0f} Hz is not '
                                              f'the spectral peak {peak:.0f} Hz')
             freq_score, source, freq_note = _combine_readings(
-                lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt)
+                lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
     if fallback:
         # Linear prediction found no usable pair of modes: the fixed-mode fit alone, on the
         # long windows' strongest spectral peak (its gates refuse a mode that does not shift).

@@ -183,6 +183,21 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n
     assert near_long is expected
 
 
+@pytest.mark.parametrize('entry_shift_ms, exit_shift_ms', [(0.15, 0.06), (-0.15, 0.06),
+                                                            (0.0, -0.06)])
+def test_event_timing_errors_never_flip_the_decision(cases, entry_shift_ms, exit_shift_ms):
+    # Detected events are off by a few samples (exits read late, entries early or late):
+    # the decision may become undetermined but never the wrong side.
+    for name, truth in (('short', False), ('long', True)):
+        case = cases[name]
+        rec = case.recording
+        decision = decide_aliasing(
+            rec.signal, rec.fs_hz, B6205, case.rpm / 60.0, case.load_n, case.gap_rad,
+            exit_times_s=rec.truth['exit_times_s'] + 1e-3 * exit_shift_ms,
+            entry_times_s=rec.truth['entry_times_s'] + 1e-3 * entry_shift_ms)
+        assert decision.beyond_one_spacing in (truth, None), (name, decision.reason)
+
+
 def test_compression_model_is_one_sided():
     # Rayleigh: the structure can only take a share c <= 1 of the bearing's frequency shift.
     # 6205 at 1 kN: log ratios of about ln 0.80 (shorter) and ln 0.69 (longer).
