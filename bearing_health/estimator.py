@@ -54,6 +54,8 @@ class EstimatorOptions:
     the element into the spall (physics.md A3; SR 2008 use about 1 kg).
     ``kurtogram_levels``, ``max_ar_order``: depth of the kurtogram and the largest AR order.
     ``decide_aliasing``: run the one-spacing decision (:mod:`bearing_health.aliasing`).
+    ``exit_delay``: take the Hertzian impact time of the first corner touch off the gap for
+    the corrected size (:func:`bearing_health.sizing.exit_burst_delay_s`).
     """
 
     speed_tolerance: float = 0.015
@@ -71,6 +73,7 @@ class EstimatorOptions:
     kurtogram_levels: int = 5
     max_ar_order: int = 40
     decide_aliasing: bool = True
+    exit_delay: bool = True
 
 
 @dataclass
@@ -299,12 +302,22 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                      f'Hz (the de-stress needs ~{2.0 / pivot_s:.0f} Hz): event timing coarse')
     if alias_note:
         notes.append(alias_note)
+    path_args = (shaft_eff, defl, opt.entry_marker, depth,
+                 math.radians(opt.defect_angle_from_load_deg))
+    exit_delay = 0.0
+    if opt.exit_delay:
+        for _ in range(2):  # the delay depends (weakly) on the gap it is taken from
+            exit_delay = sizing.exit_burst_delay_s(bearing, max(events.gap_s - exit_delay,
+                                                                0.0), *path_args,
+                                                   shaft_mass_kg=opt.shaft_mass_kg)
+    result.extra['exit_delay_ms'] = exit_delay * 1e3
     size = sizing.estimate_size(bearing, events.gap_s, events.gap_spread_s, shaft_eff, defl,
                                 events.passes_used, opt.entry_marker, depth,
                                 math.radians(opt.defect_angle_from_load_deg), aliasing,
                                 1.0 / fs, shaft_mass_kg=opt.shaft_mass_kg,
                                 event_timing_s=math.hypot(EXIT_ONSET_SAMPLES,
-                                                          ENTRY_ONSET_SAMPLES) / fs)
+                                                          ENTRY_ONSET_SAMPLES) / fs,
+                                exit_delay_s=exit_delay)
     result.passes_used = events.passes_used
     result.entry_exit_angle_deg = math.degrees(size.gap_angle_rad)
     result.defect_size_mm = size.reported_m * 1e3

@@ -65,6 +65,8 @@ class EventOptions:
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
+    ``exit_relative_level``: the exit onset level is at least this share of the burst's peak
+    above the noise (a clean record's pre-exit activity is no re-stress).
     ``coherent``: align the passes to a fraction of a sample and read the entry from their
     coherent mean (module docstring); ``coherent_entry_level``: the de-stress hump's detection
     level there, in noise deviations; ``coherent_floor_share``: the noise deviation is floored
@@ -77,6 +79,7 @@ class EventOptions:
     pivot_s: float = None
     low_band_max_hz: float = None
     exit_threshold: float = 12.0
+    exit_relative_level: float = 0.03
     entry_threshold: float = 25.0
     onset_level: float = 4.0
     onset_fraction: float = 0.25
@@ -590,7 +593,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     pre_hi = ens_hi[start:max(start + 8, i_peak - 2 * quiet_n)]
     base_hi = float(np.median(pre_hi))
     sd_hi = 1.4826 * float(np.median(np.abs(pre_hi - base_hi))) + 1e-300
-    level_hi = base_hi + max(opt.exit_threshold * sd_hi, 0.01 * (ens_hi[i_peak] - base_hi))
+    level_hi = base_hi + max(opt.exit_threshold * sd_hi,
+                             opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     exit_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
     # The zero-phase band spreads the impulse ahead of its onset by its kernel's lead at the

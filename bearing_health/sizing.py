@@ -182,6 +182,49 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h)
 
 
+def hertz_impact_time_s(mass_kg, constant, exponent, approach_speed_m_s):
+    """
+    Duration (s) of an impact of a mass on a contact F = K delta^n at an approach speed.
+
+    Energy balance 1/2 m v^2 = K delta_m^(n+1) / (n+1) gives the largest approach delta_m, and
+    T = (2 delta_m / v) int_0^1 (1 - u^(n+1))^(-1/2) du = (2 delta_m / v) Gamma(1/p + 1)
+    Gamma(1/2) / Gamma(1/p + 1/2), p = n + 1 (Johnson, Contact Mechanics, 11.4: 2.94
+    delta_m / v for a Hertz point contact).
+    """
+    if not approach_speed_m_s > 0.0:
+        return 0.0
+    p = exponent + 1.0
+    delta_m = (p * mass_kg * approach_speed_m_s ** 2 / (2.0 * constant)) ** (1.0 / p)
+    shape = math.gamma(1.0 / p + 1.0) * math.sqrt(math.pi) / math.gamma(1.0 / p + 0.5)
+    return 2.0 * delta_m / approach_speed_m_s * shape
+
+
+def exit_burst_delay_s(bearing, gap_s, shaft_hz, deflections, entry_marker='onset',
+                       depth_m=None, defect_centre_angle_rad=0.0, shaft_mass_kg=1.0):
+    """
+    Time (s) from the first exit-corner contact to the re-stress burst a vibration shows.
+
+    The first touch is light: the element rebounds from the corner within one Hertzian impact
+    and is driven back onto it, and the burst of the re-stress builds from there (the
+    multi-impulse re-stress of Singh et al. 2014). The delay is taken as one impact time of
+    the element on the corner (:func:`hertz_impact_time_s`, outer contact constant) at the
+    normal approach speed of its rolling onto the corner, v x_c / r (x_c = sqrt(2 r h - h^2),
+    h the drop at the strike from :func:`path_correction`; the radial flight speed adds
+    little).
+    """
+    from bearing_health.contact import contact_stiffness
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    corr = path_correction(bearing, omega_c * gap_s, shaft_hz, deflections, entry_marker,
+                           depth_m, defect_centre_angle_rad, shaft_mass_kg=shaft_mass_kg)
+    r = bearing.element_radius_m
+    h = min(max(corr.drop_at_strike_m, 0.0), r)
+    x_c = math.sqrt(max(2.0 * r * h - h * h, 0.0))
+    speed = omega_c * 0.5 * bearing.pitch_diameter_m * x_c / r
+    stiffness = contact_stiffness(bearing)
+    return hertz_impact_time_s(bearing.element_mass_kg, stiffness.outer, stiffness.exponent,
+                               speed)
+
+
 @dataclass
 class SizeEstimate:
     """
@@ -232,7 +275,7 @@ def corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker='comple
 def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_used,
                   entry_marker='completion', depth_m=None, defect_centre_angle_rad=0.0,
                   aliasing=None, sample_period_s=None, shaft_mass_kg=1.0,
-                  model_fraction=0.2, event_timing_s=None):
+                  model_fraction=0.2, event_timing_s=None, exit_delay_s=0.0):
     """
     Baseline and corrected size with uncertainty and the aliasing decision.
 
@@ -241,10 +284,13 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     own timing uncertainty ``event_timing_s`` (None: a quarter sample) carried through the
     corrected size's sensitivity to the gap (large for short spalls, where the correction
     grows with the gap), and the change of the correction when the deflections and the shaft
-    mass are off by +-``model_fraction``.
+    mass are off by +-``model_fraction``. ``exit_delay_s`` (:func:`exit_burst_delay_s`) is
+    taken off the gap for the corrected sizes: the path model predicts the first contact.
     """
     args = (entry_marker, depth_m, defect_centre_angle_rad)
     base = baseline_size_m(bearing, gap_s, shaft_hz)
+    measured_gap_s = gap_s
+    gap_s = max(gap_s - exit_delay_s, 0.0)  # to the first contact, for the path model
     corr_m, corr = corrected_size_m(bearing, gap_s, shaft_hz, deflections, *args,
                                     shaft_mass_kg=shaft_mass_kg)
     spacing_m = bearing.element_spacing_rad * bearing.outer_race_radius_m
@@ -272,7 +318,7 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
-        gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * gap_s, baseline_m=base,
+        gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
         corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base + spacing_m,
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,

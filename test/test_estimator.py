@@ -36,9 +36,11 @@ def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
     assert res.fault_detected and res.fault_type == 'outer_race' and res.level in ('WARN',
                                                                                    'ERROR')
     speed = cage_speed_rad_s(spall.bearing, SHAFT_HZ) * spall.bearing.outer_race_radius_m
-    # Entry marker = de-stress onset: the gap is 0.6 ms (the exit of this clean impulse is read
-    # up to ~0.16 ms early, see test_events).
-    assert speed * 0.44e-3 * 1e3 < res.defect_size_mm_baseline < speed * 0.61e-3 * 1e3
+    # Entry marker = de-stress onset: the gap is 0.6 ms, read within the markers' stated
+    # timing uncertainty (about 3 samples; measured +2.1 samples).
+    tolerance_s = 3.0 / spall.fs_hz
+    assert (speed * (0.6e-3 - tolerance_s) * 1e3 < res.defect_size_mm_baseline
+            < speed * (0.6e-3 + tolerance_s) * 1e3)
     assert res.defect_size_mm > res.defect_size_mm_baseline
     assert 0 < res.uncertainty_mm < 0.5 * res.defect_size_mm
     assert res.passes_used > 80

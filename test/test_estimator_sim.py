@@ -53,7 +53,7 @@ def test_simulator_truth_is_physical(cache, case):
     assert np.all(truth['exit_times_s'][ok] > truth['entry_times_s'][ok])
 
 
-# (length mm, rpm, load N): measured +3.7 / +6.3 / -2.4 / +6.2 % at 15 dB SNR.
+# (length mm, rpm, load N): measured +0.8 / +4.5 / -3.2 / -1.1 % at 15 dB SNR.
 @pytest.mark.parametrize('case', [(2.0, 1800, 2000), (3.0, 3000, 5000), (4.0, 1200, 1000),
                                   (1.0, 1800, 500)])
 def test_corrected_size_within_ten_percent(cache, case):
@@ -74,9 +74,8 @@ def test_corrected_method_less_biased_across_speed(cache):
         corr.append(res.defect_size_mm / 2.0 - 1.0)
         base.append(res.defect_size_mm_baseline / 2.0 - 1.0)
     # At every speed the corrected size is far less biased than the baseline (measured
-    # -2.6/-0.2/+9.1 % vs -43/-41/-34 %). Its residual bias still drifts with speed (exit
-    # onsets read ~2.5 samples late weigh more in a short gap): spread 11.7 % vs the
-    # baseline's 9.1 % here, 7.4-7.6 % vs 6.6-9.0 % over the benchmark grids (goal 3 %).
+    # -3.4/-2.5/+5.4 % vs -43/-41/-34 %). Its spread over speed (8.8 % here against the
+    # baseline's 9.0 %) is asserted over the grid below (goal 3 %: unmet).
     assert np.all(np.abs(corr) < 0.5 * np.abs(base))
     assert np.max(np.abs(corr)) < 0.10
     assert np.mean(np.abs(corr)) < 0.25 * np.mean(np.abs(base))
@@ -134,20 +133,25 @@ def test_too_few_passes_is_refused():
 
 @pytest.mark.slow
 def test_grid_accuracy():
-    errors, base = [], []
-    for length, rpm, load in itertools.product((1.0, 2.0, 3.0, 4.0), (600, 1800, 3000),
-                                               (500, 5000)):
+    speeds = (600, 1800, 3000)
+    errors, base = {}, {}
+    for length, rpm, load in itertools.product((1.0, 2.0, 3.0, 4.0), speeds, (500, 5000)):
         res = estimate_recording(_simulate(length, rpm, load, seed=5), decide_aliasing=False)
-        errors.append(res.defect_size_mm / length - 1.0)
-        base.append(res.defect_size_mm_baseline / length - 1.0)
-    errors = np.abs(np.array(errors))
-    assert np.all(np.isfinite(errors))
-    # Measured: MAE 4.3 %, 83 % of the cases within 10 % (baseline MAE 40 %), worst +17 %
-    # (1 mm at 3000 rpm: an 8-10 sample gap); the issue asks for all within 10 % (unmet).
-    assert np.mean(errors) < 0.06
-    assert np.mean(errors < 0.10) > 0.75
-    assert np.max(errors) < 0.25
-    assert np.mean(errors) < 0.2 * np.mean(np.abs(base))
+        errors.setdefault(rpm, []).append(res.defect_size_mm / length - 1.0)
+        base.setdefault(rpm, []).append(res.defect_size_mm_baseline / length - 1.0)
+    signed = np.array([errors[rpm] for rpm in speeds])
+    signed_base = np.array([base[rpm] for rpm in speeds])
+    absolute = np.abs(signed)
+    assert np.all(np.isfinite(absolute))
+    # Measured: MAE 3.1 %, every case within 10 % (worst 9.4 %; baseline MAE 39.5 %); bias
+    # per speed -1.3/+0.2/+3.1 % against -43/-39/-37 % (spread 4.4 % vs 6.5 %). The margin
+    # below the 10 % of the issue is kept for machine-to-machine differences of the
+    # simulation; the other grids (BENCHMARKS.md) have cases beyond 10 %.
+    assert np.mean(absolute) < 0.05
+    assert np.mean(absolute < 0.10) >= 0.9
+    assert np.max(absolute) < 0.15
+    assert np.mean(absolute) < 0.15 * np.mean(np.abs(signed_base))
+    assert np.ptp(signed.mean(axis=1)) < np.ptp(signed_base.mean(axis=1))
 
 
 def test_an_undecided_spacing_says_so_and_gives_the_longer_size(cache):
