@@ -183,8 +183,10 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n
     assert near_long is expected
 
 
-@pytest.mark.parametrize('entry_shift_ms, exit_shift_ms', [(0.15, 0.06), (-0.15, 0.06),
-                                                            (0.0, -0.06)])
+SHIFTS_MS = [(0.15, 0.06), (-0.15, 0.06), (0.0, -0.06)]
+
+
+@pytest.mark.parametrize('entry_shift_ms, exit_shift_ms', SHIFTS_MS)
 def test_event_timing_errors_never_flip_the_decision(cases, entry_shift_ms, exit_shift_ms):
     # Detected events are off by a few samples (exits read late, entries early or late):
     # the decision may become undetermined but never the wrong side.
