@@ -81,3 +81,24 @@ def test_estimate_size_uncertainty_shrinks_with_passes(bearing):
     assert few.corrected_m == pytest.approx(many.corrected_m)
     assert not few.beyond_one_spacing
     assert few.reported_m == few.corrected_m
+
+
+def test_hertz_impact_time_known_value():
+    # Point contact (n = 1.5): T = 2.943 delta_m / v (Johnson, Contact Mechanics, 11.4).
+    mass, k, v = 2e-3, 2.7e10, 0.3
+    delta_m = (5.0 * mass * v * v / (4.0 * k)) ** 0.4
+    assert sizing.hertz_impact_time_s(mass, k, 1.5, v) == pytest.approx(
+        2.9432 * delta_m / v, rel=1e-3)
+    # T ~ v^(-1/5): a faster approach is shorter, weakly.
+    ratio = sizing.hertz_impact_time_s(mass, k, 1.5, 2 * v) / sizing.hertz_impact_time_s(
+        mass, k, 1.5, v)
+    assert ratio == pytest.approx(2.0 ** -0.2, rel=1e-9)
+    assert sizing.hertz_impact_time_s(mass, k, 1.5, 0.0) == 0.0
+
+
+def test_exit_burst_delay_is_one_impact_of_tens_of_microseconds(bearing):
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    slow = sizing.exit_burst_delay_s(bearing, 1e-3, 10.0, defl)
+    fast = sizing.exit_burst_delay_s(bearing, 2e-4, 50.0, defl)
+    # A 2 g ball on the corner at 0.05-0.7 m/s: 20-35 us, shorter at the faster approach.
+    assert 15e-6 < fast < slow < 40e-6
