@@ -79,7 +79,7 @@ class EventOptions:
     pivot_s: float = None
     low_band_max_hz: float = None
     exit_threshold: float = 12.0
-    exit_relative_level: float = 0.03
+    exit_relative_level: float = 0.02
     entry_threshold: float = 25.0
     onset_level: float = 4.0
     onset_fraction: float = 0.25

@@ -53,7 +53,7 @@ def test_simulator_truth_is_physical(cache, case):
     assert np.all(truth['exit_times_s'][ok] > truth['entry_times_s'][ok])
 
 
-# (length mm, rpm, load N): measured +0.8 / +4.5 / -3.2 / -1.1 % at 15 dB SNR.
+# (length mm, rpm, load N): measured +0.8 / +4.5 / -3.3 / -1.1 % at 15 dB SNR.
 @pytest.mark.parametrize('case', [(2.0, 1800, 2000), (3.0, 3000, 5000), (4.0, 1200, 1000),
                                   (1.0, 1800, 500)])
 def test_corrected_size_within_ten_percent(cache, case):
@@ -74,8 +74,8 @@ def test_corrected_method_less_biased_across_speed(cache):
         corr.append(res.defect_size_mm / 2.0 - 1.0)
         base.append(res.defect_size_mm_baseline / 2.0 - 1.0)
     # At every speed the corrected size is far less biased than the baseline (measured
-    # -3.4/-2.5/+5.4 % vs -43/-41/-34 %). Its spread over speed (8.8 % here against the
-    # baseline's 9.0 %) is asserted over the grid below (goal 3 %: unmet).
+    # -3.5/-2.5/+5.4 % vs -43/-41/-34 %). Its spread over speed (8.9 % here against the
+    # baseline's 9.1 %) is asserted over the grid below (goal 3 %: unmet).
     assert np.all(np.abs(corr) < 0.5 * np.abs(base))
     assert np.max(np.abs(corr)) < 0.10
     assert np.mean(np.abs(corr)) < 0.25 * np.mean(np.abs(base))
@@ -143,8 +143,8 @@ def test_grid_accuracy():
     signed_base = np.array([base[rpm] for rpm in speeds])
     absolute = np.abs(signed)
     assert np.all(np.isfinite(absolute))
-    # Measured: MAE 3.1 %, every case within 10 % (worst 9.4 %; baseline MAE 39.5 %); bias
-    # per speed -1.3/+0.2/+3.1 % against -43/-39/-37 % (spread 4.4 % vs 6.5 %). The margin
+    # Measured: MAE 3.1 %, every case within 10 % (worst 9.4 %; baseline MAE 39.7 %); bias
+    # per speed -1.8/+0.1/+2.8 % against -43/-39/-37 % (spread 4.6 % vs 6.8 %). The margin
     # below the 10 % of the issue is kept for machine-to-machine differences of the
     # simulation; the other grids (BENCHMARKS.md) have cases beyond 10 %.
     assert np.mean(absolute) < 0.05
