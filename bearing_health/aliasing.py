@@ -74,6 +74,7 @@ MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
 MAX_PAIR_DAMPING = 0.25
 MODE_AGREEMENT = 0.08  # linear-prediction mode vs the spectral peak, fraction
+EDGE_FRACTION = 0.92  # linear-prediction modes above this x the band top are not trusted
 FINE_BAND_FACTOR = 2.0  # top of the fixed-mode fits' band / top of the mode band
 FIT_BAND_FRACTION = 0.6  # highest fixed-mode frequency / top of the mode band
 SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spurious mode
@@ -216,6 +217,7 @@ class AliasingDecision:
 
 # --- predictions (quasi-static, physics.md D1-D5) ---------------------------------------------
 
+@functools.lru_cache(maxsize=64)
 def contact_half_width_rad(bearing, load_n):
     """
     Angular contact half-width x_d / R_o of the most loaded element, radians (physics.md A3).
@@ -232,6 +234,14 @@ def contact_half_width_rad(bearing, load_n):
 
 def _state_stiffness(bearing, load_n, defect_angle_rad, centre_rad, depth_m, steps):
     """Mean k_yy (N/m) by number of unloaded elements over the spall, over one spacing."""
+    # Consecutive windows of a stream repeat the operating point: memoised, the angle rounded
+    # to 1e-4 rad (far below what the state means resolve).
+    return dict(_state_stiffness_cached(bearing, float(load_n), round(defect_angle_rad, 4),
+                                        float(centre_rad), float(depth_m), int(steps)))
+
+
+@functools.lru_cache(maxsize=64)
+def _state_stiffness_cached(bearing, load_n, defect_angle_rad, centre_rad, depth_m, steps):
     defect = OuterRaceDefect(length_m=defect_angle_rad * bearing.outer_race_radius_m,
                              depth_m=depth_m, centre_angle_rad=centre_rad)
     sweep = stiffness_sweep(bearing, load_n, defect, cage_steps=steps,
@@ -245,7 +255,7 @@ def _state_stiffness(bearing, load_n, defect_angle_rad, centre_rad, depth_m, ste
     unloaded = inside & (loads < 0.02 * loads.max(axis=1, keepdims=True))
     count = unloaded.sum(axis=1)
     k = sweep.k_yy_n_per_m
-    return {int(c): float(k[count == c].mean()) for c in np.unique(count)}
+    return tuple((int(c), float(k[count == c].mean())) for c in np.unique(count))
 
 
 def predicted_frequency_ratios(bearing, load_n, defect_angle_rad, centre_rad=0.0,
@@ -1052,6 +1062,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         elif lr_m < SPURIOUS_FACTOR * lr_l:
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '
                          f'spacings, or a spurious mode)')
+            lp_modes = None
+        elif max(f_rest, f_gap) > EDGE_FRACTION * min(opt.mode_band_hz[1], 0.4 * fs_hz):
+            freq_note = (f'the mode pair ({f_rest:.0f} / {f_gap:.0f} Hz) reaches the top of '
+                         f'the band: a filter pole, not the shaft mode')
             lp_modes = None
         else:
             # Likelihood ratio under the compression model (evidence only) and the vote.
