@@ -15,6 +15,7 @@ import math
 
 from bearing_health.errors import SignalError
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import signal as sps
 
 MIN_SAMPLES = 256
@@ -148,7 +149,12 @@ def _band_kurtosis(spectrum, lo_bin, hi_bin):
     band = spectrum[lo_bin:hi_bin]
     if band.size < 8:
         return -np.inf
-    c = np.fft.ifft(band)
+    # Trimmed to a fast FFT length (a third-octave band's bin count can have large prime
+    # factors): a few edge bins less, no interpolation of the envelope.
+    size = band.size
+    while sp_fft.next_fast_len(size) != size:
+        size -= 1
+    c = np.fft.ifft(band[:size])
     p = np.abs(c) ** 2
     m2 = p.mean()
     if m2 <= 0:

@@ -96,7 +96,7 @@ def test_evidence_carries_the_detected_events(cache):
 def test_cylindrical_roller_bearing(cache):
     rec, res = _result(cache, 3.0, 1000, 10000, bearing='nu209')
     assert res.fault_detected and res.fault_type == 'outer_race'
-    # Measured -1.3 % (the issue asks 10 %).
+    # Measured -2.3 % (the issue asks 10 %).
     assert res.defect_size_mm == pytest.approx(3.0, rel=0.10)
     assert abs(res.defect_size_mm - 3.0) < 0.5 * abs(res.defect_size_mm_baseline - 3.0)
 
