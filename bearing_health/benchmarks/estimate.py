@@ -135,14 +135,17 @@ def _throughput():
     for label, options in (('detection + events + size', {'decide_aliasing': False}),
                            ('with the one-spacing decision', {})):
         estimate_recording(plain, **options)
-        times = []
+        times, cpu = [], []
         for _ in range(7):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             estimate_recording(plain, **options)
             times.append(time.perf_counter() - start)
+            cpu.append(time.process_time() - start_cpu)
+        # CPU time counts every thread of the process (BLAS may use a second core).
         print(f'throughput ({label}): 1 s at {rec.fs_hz:g} Hz analysed in '
-              f'{1e3 * min(times):.0f} ms (median {1e3 * float(np.median(times)):.0f} ms; '
-              f'target <= 50 ms)')
+              f'{1e3 * min(times):.0f} ms wall (median {1e3 * float(np.median(times)):.0f} ms), '
+              f'{1e3 * min(cpu):.0f} ms CPU (median {1e3 * float(np.median(cpu)):.0f} ms); '
+              f'target <= 50 ms on one core')
 
 
 def run(args):
