@@ -290,8 +290,11 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                             'impact_band_hz': list(events.impact_band_hz)})
     depth = None if opt.depth_mm is None else opt.depth_mm * 1e-3
     if opt.decide_aliasing:
+        known = {'defect_centre_angle_rad': math.radians(opt.defect_angle_from_load_deg)}
+        if depth is not None:
+            known['defect_depth_m'] = depth
         aliasing, alias_note, alias_evidence = _aliasing(x, fs, bearing, shaft_eff, load_n,
-                                                         events)
+                                                         events, known)
         result.extra['aliasing_evidence'] = {k: v for k, v in alias_evidence.items()
                                              if isinstance(v, (bool, int, float, str))}
     else:
@@ -369,19 +372,20 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     return result
 
 
-def _aliasing(x, fs, bearing, shaft_hz, load_n, events):
+def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known):
     """
     Return ``((beyond_one_spacing, confidence), note, evidence)``: the one-spacing decision.
 
     Uses :func:`bearing_health.aliasing.decide_aliasing` (physics.md D5). When it cannot
     decide, the defect is taken as within one spacing (timing alone cannot tell), the message
-    says so and gives the size it would have if longer.
+    says so and gives the size it would have if longer. ``known``: spall depth and position
+    when the user gives them (the stiffness predictions depend on both).
     """
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
         decision = decide_aliasing(x, fs, bearing, shaft_hz, load_n, gap_angle,
                                    exit_times_s=events.exit_times_s,
-                                   entry_times_s=events.entry_times_s)
+                                   entry_times_s=events.entry_times_s, **known)
     except BearingHealthError as error:
         return ((False, float('nan')), f'one-spacing decision failed ({error}): within one '
                 'spacing assumed', {'decided': False})
