@@ -620,7 +620,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         # The de-stress onset from the coherent mean of the aligned passes, where the noise
         # has fallen by their number (the low-band reading above remains the gate that an
         # entry stands out, and the fallback).
-        margin_n = max(16, int(0.5 * period_n))
+        margin_n = max(16, int(0.25 * period_n))
         means, mean_n = coherent_mean_spectrum(
             w, idx0, delays, pre_n + margin_n, post_n + 1 + margin_n,
             parts=(slice(None), slice(0, None, 2), slice(1, None, 2)))
