@@ -34,8 +34,9 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) $(BIN)/python -m pytest -q -m "not slow" $(PYTEST_ARGS) test
 
+# One BLAS thread: the figures are per core (the goals say "on one core").
 bench: $(STAMP)
-	ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) $(BIN)/bearing-health bench
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) $(BIN)/bearing-health bench
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info
