@@ -71,6 +71,8 @@ class EventOptions:
     coherent mean (module docstring); ``coherent_entry_level``: the de-stress hump's detection
     level there, in noise deviations; ``coherent_floor_share``: the noise deviation is floored
     at this share of the largest excursion before the exit (a clean record's own ripple).
+    ``coherent_broad`` / ``coherent_broad_level``: look for a long, shallow de-stress under the
+    level just before the first excursion (:func:`coherent_entry`).
     """
 
     max_gap_fraction: float = 0.9
@@ -94,6 +96,8 @@ class EventOptions:
     coherent: bool = True
     coherent_entry_level: float = 4.5
     coherent_floor_share: float = 0.02
+    coherent_broad: bool = True
+    coherent_broad_level: float = 6.0
 
 
 @dataclass
@@ -337,7 +341,7 @@ def _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, f
 
 
 def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
-                   floor_share=0.02):
+                   floor_share=0.02, broad_check=True, broad_level=6.0):
     """
     Return the de-stress onset (fractional index in ``crop``) in the coherent mean of passes.
 
@@ -349,6 +353,9 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     excursion beyond ``level`` noise deviations, after the previous pass has rung down, is
     taken and its leading edge extrapolated to zero. Raises :class:`SignalError` when none
     stands out. ``low_hz`` removes the slow synchronous wander of the shaft below it.
+    ``broad_check``: when a sustained excursion of the other sign (pivot-long means beyond
+    ``broad_level`` of their own noise) precedes the first excursion within one and a half
+    pivots, that is the de-stress (a long, shallow one under the level, ended by a swing).
     """
     pivot_n = max(1, int(round(pivot_s * fs_hz)))
     y, sigma = _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n,
@@ -375,6 +382,20 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
         raise SignalError('no de-stress excursion in the coherent ensemble')
     k = start + min(first)
     z = math.copysign(1.0, y[k]) * y
+    if broad_check:
+        # A long, shallow de-stress can stay under the level while the swing of opposite sign
+        # that ends it does not: look for a sustained excursion of the other sign within one
+        # and a half pivots before, in means over a pivot (their noise is sigma / sqrt(pivot)).
+        span = max(3, pivot_n)
+        lo = max(start, k - int(1.5 * pivot_n) - span)
+        if k - lo > span:
+            sums = np.concatenate(([0.0], np.cumsum(-z[lo:k])))
+            means = (sums[span:] - sums[:-span]) / span
+            limit = broad_level * sigma * math.sqrt(3.0 / span)
+            if means.size and means.max() > limit:
+                # The strongest such window holds the hump; its peak seeds the edge reading.
+                j = lo + int(np.argmax(means))
+                k, z = j + int(np.argmax(-z[j:j + span])), -z
     # The hump's first peak, then its leading edge extrapolated to zero through its quarter
     # and half heights: the load falls from the entry corner with a rate rising linearly
     # from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset; physics.md A3).
@@ -397,7 +418,8 @@ def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, 
     try:
         return coherent_entry(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz,
                               low_hz, start, stop, pivot_s, opt.coherent_entry_level,
-                              opt.coherent_floor_share)
+                              opt.coherent_floor_share, opt.coherent_broad,
+                              opt.coherent_broad_level)
     except SignalError:
         return None
 

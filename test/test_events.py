@@ -105,3 +105,20 @@ def test_coherent_entry_ignores_a_clean_ripple_and_refuses_without_a_hump():
     flat = np.fft.rfft(np.random.default_rng(1).normal(0.0, 1.0, 600))
     with pytest.raises(SignalError):
         ev.coherent_entry(flat, 600, slice(0, 600), FS, 200.0, 0, 410, 10 / FS)
+
+
+def test_coherent_entry_finds_a_shallow_long_de_stress_before_its_swing():
+    # A long de-stress under the detection level, ended by a strong swing of the other sign
+    # (as the simulator shows at high load): the entry is the shallow hump's onset.
+    i = np.arange(700)
+    pivot_n = 40
+    y = (0.045 * _hump(i, 400.0, pivot_n) - 0.4 * _hump(i, 400.0 + pivot_n, pivot_n)
+         + 0.2 * _hump(i, 400.0 + 2 * pivot_n, 2 * pivot_n))  # zero mean, as whitened
+    y += np.random.default_rng(5).normal(0.0, 0.01, i.size)
+    spec = np.fft.rfft(y)
+    args = (spec, i.size, slice(0, i.size), FS, 0.1 * FS / pivot_n, 0, 400 + 3 * pivot_n,
+            pivot_n / FS)
+    # (The hump peaks at ~3.5 noise deviations: its edge is read to about a quarter pivot.)
+    assert ev.coherent_entry(*args) == pytest.approx(400.0, abs=0.25 * pivot_n)
+    # Without the check, the swing would be taken for the entry.
+    assert ev.coherent_entry(*args, broad_check=False) > 400.0 + 0.8 * pivot_n
