@@ -369,18 +369,15 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     if not calm.any():
         raise SignalError('no quiet rolling before the de-stress in the coherent ensemble')
     start = start + int(np.argmax(calm))
-    run_n = 2
-    if stop - start < run_n:
+    if stop - start < 2:
         raise SignalError('no room for a de-stress before the exit in the coherent ensemble')
+    # The first two samples in a row beyond the level, of one sign.
     big = np.abs(y[start:stop]) > level * sigma
-    # The first run of run_n samples beyond the level, of one sign.
     sign = np.sign(y[start:stop])
-    run = np.convolve((big & (sign > 0)).astype(float), np.ones(run_n), 'valid') >= run_n
-    run_neg = np.convolve((big & (sign < 0)).astype(float), np.ones(run_n), 'valid') >= run_n
-    first = [int(np.argmax(r)) for r in (run, run_neg) if r.size and r.any()]
-    if not first:
+    first = np.flatnonzero(big[:-1] & big[1:] & (sign[:-1] == sign[1:]))
+    if not first.size:
         raise SignalError('no de-stress excursion in the coherent ensemble')
-    k = start + min(first)
+    k = start + int(first[0])
     z = math.copysign(1.0, y[k]) * y
     if broad_check:
         # A long, shallow de-stress can stay under the level while the swing of opposite sign
@@ -404,11 +401,11 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
         peak += 1
     edges = []
     for fraction in (0.25, 0.5):
-        level = fraction * z[peak]
+        edge_level = fraction * z[peak]
         j = peak
-        while j > start and z[j - 1] > level:
+        while j > start and z[j - 1] > edge_level:
             j -= 1
-        edges.append(_crossing(z, j, level) if j > start else float(j))
+        edges.append(_crossing(z, j, edge_level) if j > start else float(j))
     return max(float(start), 2.0 * edges[0] - edges[1])
 
 
