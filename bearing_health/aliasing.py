@@ -64,8 +64,8 @@ from bearing_health.errors import (BearingHealthError, ParameterError, require_r
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
 from bearing_health.signal import check_signal, squared_envelope
+import numba
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from scipy import signal as sps
 
 LOW_BAND_EDGE_HZ = 60.0
@@ -374,12 +374,121 @@ def _segments(y, fs_hz, windows, order):
     return out
 
 
-def _geometric_sum(q, n):
-    """Return sum_{k < n} q^k elementwise (q complex, n whole numbers)."""
-    q = np.asarray(q, dtype=complex)
-    near_one = np.abs(1.0 - q) < 1e-9
-    safe = np.where(near_one, 0.5, q)
-    return np.where(near_one, n + 0.0j, (1.0 - safe ** n) / (1.0 - safe))
+@numba.njit(cache=True, fastmath=True)
+def _lp_normal_equations(joined, lengths, order):
+    """
+    Covariance-method linear prediction over joined segments: (D^T D, D^T s).
+
+    Row n of a segment's design matrix is (s[n-1], ..., s[n-order]), its target s[n]; rows
+    that would straddle a joint are not formed. With r(i, j) = sum_{n=order}^{L-1} s[n-i]
+    s[n-j], only r(0, j) takes a full sum: r(i+1, j+1) = r(i, j) + s[order-1-i] s[order-1-j]
+    - s[L-1-i] s[L-1-j] (the window shifted by one sample).
+    """
+    r = np.zeros((order + 1, order + 1))
+    cov = np.empty((order + 1, order + 1))
+    start = 0
+    for length in lengths:
+        seg = joined[start:start + length]
+        start += length
+        if length <= order:
+            continue
+        for j in range(order + 1):
+            acc = 0.0
+            for n in range(order, length):
+                acc += seg[n] * seg[n - j]
+            cov[0, j] = acc
+        for i in range(order):
+            for j in range(i, order):
+                cov[i + 1, j + 1] = (cov[i, j] + seg[order - 1 - i] * seg[order - 1 - j]
+                                     - seg[length - 1 - i] * seg[length - 1 - j])
+        for i in range(order + 1):
+            for j in range(i, order + 1):
+                r[i, j] += cov[i, j]
+    normal = np.empty((order, order))
+    for i in range(order):
+        for j in range(i, order):
+            normal[i, j] = normal[j, i] = r[i + 1, j + 1]
+    return normal, r[0, 1:].copy()
+
+
+@numba.njit(cache=True)
+def _complex_solve(a, b):
+    """
+    Solve a small complex system by Gaussian elimination with partial pivoting (in place).
+
+    Returns an empty array when ``a`` is singular to working precision.
+    """
+    m = b.size
+    scale = 0.0
+    for i in range(m):
+        for j in range(m):
+            scale = max(scale, abs(a[i, j]))
+    for col in range(m):
+        piv = col
+        for i in range(col + 1, m):
+            if abs(a[i, col]) > abs(a[piv, col]):
+                piv = i
+        if abs(a[piv, col]) <= 1e-14 * scale:
+            return np.empty(0, dtype=np.complex128)
+        if piv != col:
+            for j in range(m):
+                a[col, j], a[piv, j] = a[piv, j], a[col, j]
+            b[col], b[piv] = b[piv], b[col]
+        for i in range(col + 1, m):
+            f = a[i, col] / a[col, col]
+            for j in range(col, m):
+                a[i, j] -= f * a[col, j]
+            b[i] -= f * b[col]
+    x = np.empty(m, dtype=np.complex128)
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, m):
+            acc -= a[i, j] * x[j]
+        x[i] = acc / a[i, i]
+    return x
+
+
+@numba.njit(cache=True)
+def _modal_energies(joined, lengths, poles, n_upper):
+    """
+    Energy of each of the first ``n_upper`` modes z^n summed over the segments (Prony).
+
+    ``poles`` are the upper poles followed by their conjugates. Per segment the amplitudes
+    solve the least-squares normal equations G c = V^H s with G_ab = sum_{n<L} conj(z_a)^n
+    z_b^n = (1 - q^L) / (1 - q), q = conj(z_a) z_b; a mode's energy is 2 |c|^2 sum |z|^(2n).
+    """
+    m = poles.size
+    energy = np.zeros(n_upper)
+    gram = np.empty((m, m), dtype=np.complex128)
+    rhs = np.empty(m, dtype=np.complex128)
+    power = np.empty(m, dtype=np.complex128)
+    conj = poles.conjugate()
+    start = 0
+    for length in lengths:
+        rhs[:] = 0.0
+        power[:] = 1.0
+        # V^H s, all modes' power sequences advanced together; power ends at conj(z)^L.
+        for n in range(length):
+            v = joined[start + n]
+            for a in range(m):
+                rhs[a] += v * power[a]
+                power[a] *= conj[a]
+        start += length
+        for a in range(m):
+            for b in range(m):
+                q = conj[a] * poles[b]
+                if abs(1.0 - q) < 1e-9:
+                    gram[a, b] = length
+                else:
+                    gram[a, b] = (1.0 - power[a] * power[b].conjugate()) / (1.0 - q)
+        coef = _complex_solve(gram, rhs)
+        if coef.size == 0:
+            return np.full(n_upper, np.nan)
+        for k in range(n_upper):
+            q2 = abs(poles[k]) ** 2
+            norm = length if abs(1.0 - q2) < 1e-9 else (1.0 - abs(power[k]) ** 2) / (1.0 - q2)
+            energy[k] += 2.0 * abs(coef[k]) ** 2 * norm
+    return energy
 
 
 def _segment_modes(segments, fs_hz, order):
@@ -390,20 +499,11 @@ def _segment_modes(segments, fs_hz, order):
     """
     if not segments:
         return []
-    # Row n of a segment's design matrix is (s[n-1], ..., s[n-order]), its target s[n]: one
-    # sliding view over the joined segments, less the rows that straddle a joint.
-    joined = np.concatenate(segments)
-    lagged = sliding_window_view(joined, order + 1)
-    joints = np.cumsum([seg.size for seg in segments])[:-1]
-    keep = np.ones(lagged.shape[0], dtype=bool)
-    keep[(joints[:, None] - np.arange(1, order + 1)[None, :]).ravel()] = False
-    lagged = lagged[keep]
-    design = lagged[:, order - 1::-1]
-    rhs = [lagged[:, order]]
-    normal = design.T @ design
+    joined = np.concatenate(segments).astype(np.float64)
+    lengths = np.array([seg.size for seg in segments], dtype=np.int64)
+    normal, rhs = _lp_normal_equations(joined, lengths, order)
     try:
-        a = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(order),
-                            design.T @ np.concatenate(rhs))
+        a = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(order), rhs)
     except np.linalg.LinAlgError:
         return []
     # Roots of z^p - a_1 z^(p-1) - ... - a_p: eigenvalues of the companion matrix.
@@ -414,25 +514,10 @@ def _segment_modes(segments, fs_hz, order):
     upper = [complex(p) for p in poles if p.imag > 1e-9]
     if not upper:
         return []
-    allp = np.array(upper + [p.conjugate() for p in upper])
-    # Modal amplitudes per segment by least squares on the modes z^n (Prony), all segments at
-    # once: normal equations G c = V^H s with G_ab = sum_n conj(z_a)^n z_b^n in closed form.
-    lengths = np.array([seg.size for seg in segments])
-    longest = int(lengths.max())
-    padded = np.zeros((len(segments), longest))
-    starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
-    rows_i = np.repeat(np.arange(len(segments)), lengths)
-    padded[rows_i, np.arange(joined.size) - np.repeat(starts, lengths)] = joined
-    powers = np.vander(allp, longest, increasing=True).T
-    rhs_v = padded @ np.conj(powers)
-    q = np.conj(allp)[:, None] * allp[None, :]
-    gram = _geometric_sum(q[None, :, :], lengths[:, None, None])
-    try:
-        coef = np.linalg.solve(gram, rhs_v[:, :, None])[:, :, 0]
-    except np.linalg.LinAlgError:
+    allp = np.array(upper + [p.conjugate() for p in upper], dtype=np.complex128)
+    energy = _modal_energies(joined, lengths, allp, len(upper))
+    if not np.all(np.isfinite(energy)):
         return []
-    norms = _geometric_sum(np.abs(allp[None, :]) ** 2, lengths[:, None]).real
-    energy = 2.0 * np.sum(np.abs(coef[:, :len(upper)]) ** 2 * norms[:, :len(upper)], axis=0)
     modes = []
     for k, p in enumerate(upper):
         log_r, arg = math.log(abs(p)), float(np.angle(p))
