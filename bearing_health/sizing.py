@@ -8,12 +8,12 @@ Corrected (physics.md A3, C2, reconstruction of Moazen-ahmadi's path / load meth
 element centre moves on a circle of radius rho = dm/2. It is de-stressed after pivoting over
 the entry corner by Delta_en = sqrt((2 r h_en - h_en^2) / (rho R_o)), h_en being the radial
 approach of the loaded element (inner + outer Hertz deflection + clearance share, from the
-quasi-static solution at the running load). It then flies under centrifugal force and gravity
-with the radial speed its pivot path h = Delta^-1(phi) had on leaving the corner,
-h(s) = h_en + h' s + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c dm / 2), or is pushed out by the
-descending inner ring, h >= h_en + Delta_ir, whichever is further; and strikes the exit corner
-when the remaining angle is Delta_ex = sqrt((2 r h - h^2) / (rho R_o)), before its centre
-reaches the edge. The defect angle is theta_d = Delta theta + phi_marker + Delta_ex, where
+quasi-static solution at the running load). Until the overlap h_en + y - Delta^-1(phi) closes
+it stays pinched between the inner ring, which falls by y(t) towards its unloaded equilibrium,
+and the receding corner, and it leaves with the speed of that balance. It then flies under
+centrifugal force and gravity, h(s) = h_rel + h' s + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c
+dm / 2), and strikes the exit corner when the remaining angle is Delta_ex = sqrt((2 r h - h^2)
+/ (rho R_o)), before its centre reaches the edge. The defect angle is theta_d = Delta theta + phi_marker + Delta_ex, where
 phi_marker = Delta_en when the entry event marks the end of the de-stress (the AR-whitened
 entry pulse sits where the Hertz load curve Q ~ (1 - (phi/Delta_en)^2)^n ends with an infinite
 slope change) and 0 when it marks its onset.
@@ -31,7 +31,6 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.81
 ENTRY_MARKERS = ('completion', 'onset')
-PIVOT_VELOCITY_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -119,18 +118,65 @@ class PathCorrection:
     drop_at_strike_m: float
 
 
+def _corner_rate(bearing, omega_c, h_m):
+    """Speed (m/s) at which a receding corner lets the element centre descend, dh/dt (A3)."""
+    r = bearing.element_radius_m
+    rho_ro = 0.5 * bearing.pitch_diameter_m * bearing.outer_race_radius_m
+    angle = corner_angle_rad(bearing, h_m)
+    return omega_c * angle * rho_ro / max(r - min(h_m, r), 1e-9)
+
+
+def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, t_end_s, exponent):
+    """
+    Follow the element over the entry corner until it is released, or until ``t_end_s``.
+
+    The element stays pinched between the inner ring and the receding corner while their
+    overlap h_en + y - h_c(t) is positive (h_c = Delta^-1(omega_c t), A3). Its load falls as
+    (overlap / h_en)^n, and the inner ring follows the lost load as a shaft-on-bearing mode,
+    y'' = w^2 (Delta_ir (1 - Q / Q_0) - y) (physics.md C2 "SHM"). The light element sits where
+    the two contacts balance, h_e = s h_c + (1 - s)(h_en + y) (s: the inner contact's share
+    of the approach), so it leaves with s h_c' + (1 - s) y' when the overlap closes.
+
+    Returns ``(t_s, h_m, speed_m_s, released)``: the time from the de-stress onset, the
+    centre's drop, its outward speed and whether the overlap closed before ``t_end_s``.
+    """
+    h_en = deflections.approach_m
+    s = deflections.inner_share
+    t_pivot = corner_angle_rad(bearing, h_en) / omega_c
+    if h_en <= 0.0:
+        return 0.0, 0.0, 0.0, True
+    steps = 64 if ring_omega <= 0.0 else int(min(4000, max(64, 8.0 * ring_omega * t_pivot)))
+    dt = 1.5 * t_pivot / steps
+    t, y, dy = 0.0, 0.0, 0.0
+    while True:
+        h_c = corner_offset_m(bearing, omega_c * t)
+        overlap = h_en + y - h_c
+        if overlap <= 0.0 or t >= t_end_s:
+            released = overlap <= 0.0
+            h_e = h_c if released else s * h_c + (1.0 - s) * (h_en + y)
+            speed = s * _corner_rate(bearing, omega_c, h_c) + (1.0 - s) * dy
+            return t, h_e, speed, released
+        step = min(dt, t_end_s - t)
+        if ring_omega > 0.0:
+            target = ring_drop_m * (1.0 - (overlap / h_en) ** exponent)
+            dy += step * ring_omega ** 2 * (target - y)  # semi-implicit Euler
+            y += step * dy
+        t += step
+
+
 def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker='completion',
                     depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0,
                     shaft_mass_kg=1.0):
     """
     Return the :class:`PathCorrection` for a measured cage-angle gap (physics.md A3, C2).
 
-    The element's radial offset h(t) from the de-stress onset: it rides the inner ring, which
-    falls towards its new equilibrium (extra drop Delta_ir, quasi-static) as a shaft-on-bearing
-    mode, y = Delta_ir (1 - cos w t), w = sqrt(k_yy,unloaded / m_shaft); while the ring
-    accelerates outwards (w t < pi/2) it pushes the element, which then flies on with the
-    ring's velocity under centrifugal force and gravity (A3 free flight). ``extra_spacings``
-    adds whole element spacings (the aliased, longer reading); ``depth_m`` caps h at the floor.
+    From the de-stress onset the element is pinched between the inner ring and the receding
+    entry corner (:func:`_release`); the inner ring falls towards its new equilibrium (extra
+    drop Delta_ir, quasi-static) as a shaft-on-bearing mode, w = sqrt(k_yy,unloaded /
+    m_shaft). Released, the element flies on with its release speed under centrifugal force
+    and gravity (A3 free flight) and strikes the exit corner when the remaining angle is
+    Delta(h). ``extra_spacings`` adds whole element spacings (the aliased, longer reading);
+    ``depth_m`` caps h at the floor.
     """
     if entry_marker not in ENTRY_MARKERS:
         raise ParameterError('entry_marker', entry_marker, f'one of {ENTRY_MARKERS}')
@@ -138,45 +184,26 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     rho = 0.5 * bearing.pitch_diameter_m
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     v = omega_c * rho
-    h_en = deflections.approach_m
-    pivot = corner_angle_rad(bearing, h_en)
-    phi_marker = pivot if entry_marker == 'completion' else 0.0
-    # Time from the de-stress onset to the strike, and from de-stress completion.
-    t_pivot = pivot / omega_c
-    t_strike = (gap_angle_rad + extra_spacings * bearing.element_spacing_rad
-                + phi_marker) / omega_c
-    t_strike = max(t_strike, t_pivot)
+    drop = deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
+    k = deflections.unloaded_stiffness_n_per_m
+    ring_omega = math.sqrt(k / shaft_mass_kg) if drop > 0.0 and math.isfinite(k) and k > 0.0 \
+        else 0.0
+    exponent = bearing.load_exponent
+    gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
+    if entry_marker == 'completion':
+        t_sep, _, _, _ = _release(bearing, omega_c, deflections, max(drop, 0.0), ring_omega,
+                                  math.inf, exponent)
+        phi_marker = omega_c * t_sep
+    else:
+        phi_marker = 0.0
+    t_strike = (gap_angle + phi_marker) / omega_c
+    t_rel, h, speed, released = _release(bearing, omega_c, deflections, max(drop, 0.0),
+                                         ring_omega, t_strike, exponent)
+    tau = max(t_strike - t_rel, 0.0) if released else 0.0
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
     accel = 2.0 * v * v / bearing.pitch_diameter_m + g_radial  # centrifugal + gravity
-    drop = deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
-    k = deflections.unloaded_stiffness_n_per_m
-    if drop > 0.0 and math.isfinite(k) and k > 0.0:
-        w = math.sqrt(k / shaft_mass_kg)
-        t_sep = max(t_pivot, 0.5 * math.pi / w)
-        phase = min(w * t_sep, math.pi)
-        y_sep = drop * (1.0 - math.cos(phase))
-        v_sep = drop * w * math.sin(phase)
-        if t_strike <= t_sep:
-            h_ring = h_en + drop * (1.0 - math.cos(min(w * t_strike, math.pi)))
-        else:
-            tau = t_strike - t_sep
-            h_ring = h_en + y_sep + v_sep * tau + 0.5 * accel * tau * tau
-    else:
-        h_ring = h_en + max(drop, 0.0)
-    tau = max(t_strike - t_pivot, 0.0)
-    # As the corner falls away beneath it (h = Delta^-1(phi), dh/dt = omega_c Delta rho R_o /
-    # (r - h)) the element, held on the inner ring, moves out by the inner contact's relief:
-    # it leaves the corner with that share of the corner's speed and flies on (A3).
-    v_pivot = deflections.inner_share * omega_c * pivot * rho * bearing.outer_race_radius_m / max(
-        bearing.element_radius_m - h_en, 1e-9)
-    h_free = h_en + v_pivot * tau + 0.5 * accel * tau * tau
-    h = max(h_free, h_ring)
-    # While the element is still within the pivot it rests on the entry corner, so its centre
-    # cannot sit deeper than the corner allows at the angle it has run since the de-stress
-    # onset: Delta(h) <= phi, i.e. h <= Delta^-1(phi) (A3). A short spall is struck before
-    # the de-stress completes, symmetrically: theta_d = 2 phi.
-    h = min(h, corner_offset_m(bearing, omega_c * t_strike))
+    h = h + speed * tau + 0.5 * accel * tau * tau
     if depth_m is not None:
         h = min(h, depth_m)
     return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h)

@@ -4,6 +4,7 @@ import math
 
 from bearing_health import sizing
 from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+import numpy as np
 import pytest
 from scipy.optimize import brentq
 
@@ -102,3 +103,60 @@ def test_exit_burst_delay_is_one_impact_of_tens_of_microseconds(bearing):
     fast = sizing.exit_burst_delay_s(bearing, 2e-4, 50.0, defl)
     # A 2 g ball on the corner at 0.05-0.7 m/s: 20-35 us, shorter at the faster approach.
     assert 15e-6 < fast < slow < 40e-6
+
+
+def test_release_over_a_rigid_ring_is_the_pivot(bearing):
+    # No ring motion: the overlap h_en - Delta^-1(omega_c t) closes at the pivot angle (A3).
+    rigid = sizing.OperatingDeflections(20e-6, 0.0, 800.0, inner_share=0.5)
+    corr = sizing.path_correction(bearing, 0.0, 30.0, rigid, 'completion')
+    assert corr.entry_pivot_rad == pytest.approx(sizing.corner_angle_rad(bearing, 20e-6),
+                                                 rel=0.02)
+    assert corr.drop_at_strike_m == pytest.approx(20e-6, rel=0.03)
+
+
+def test_a_following_ring_delays_the_release_and_deepens_the_path(bearing):
+    defl = sizing.operating_deflections(bearing, 5000.0)
+    rigid = sizing.OperatingDeflections(defl.approach_m, 0.0, defl.max_element_load_n,
+                                        defl.unloaded_stiffness_n_per_m,
+                                        inner_share=defl.inner_share)
+    moving = sizing.path_correction(bearing, 0.0, 30.0, defl, 'completion')
+    fixed = sizing.path_correction(bearing, 0.0, 30.0, rigid, 'completion')
+    # The descending inner ring keeps the element pinched on the corner for longer.
+    assert moving.entry_pivot_rad > 1.1 * fixed.entry_pivot_rad
+    gap = 6e-4 * cage_speed_rad_s(bearing, 30.0)
+    deep = sizing.path_correction(bearing, gap, 30.0, defl, 'onset')
+    shallow = sizing.path_correction(bearing, gap, 30.0, rigid, 'onset')
+    assert deep.drop_at_strike_m > shallow.drop_at_strike_m
+
+
+def test_a_strike_before_the_release_stays_on_the_entry_corner(bearing):
+    # A spall shorter than the pivot: the element still rests on the entry corner, so its
+    # drop lies between its loaded penetration and the full approach.
+    defl = sizing.operating_deflections(bearing, 5000.0)
+    pivot_rad = sizing.corner_angle_rad(bearing, defl.approach_m)
+    corr = sizing.path_correction(bearing, 0.3 * pivot_rad, 30.0, defl, 'onset')
+    assert corr.flight_m == 0.0
+    assert (1.0 - defl.inner_share) * defl.approach_m < corr.drop_at_strike_m < defl.approach_m
+
+
+@pytest.mark.parametrize('length_mm, rpm, load_n', [(3.0, 1800.0, 5000.0),
+                                                    (2.0, 600.0, 500.0),
+                                                    (1.0, 3000.0, 5000.0)])
+def test_path_model_predicts_the_simulated_strike(bearing, length_mm, rpm, load_n):
+    # The simulator's first exit-corner contact (noise-free, no slip) against the path model
+    # given the simulator's own entry-to-exit time: the shortfall within 6 %.
+    from bearing_health import dynamics
+    from bearing_health.defect import OuterRaceDefect
+    defect = OuterRaceDefect.from_mm(length_mm, 0.3)
+    params = dynamics.SimulationParams(bearing=bearing, defect=defect, shaft_rpm=rpm,
+                                       radial_load_n=load_n, slip_fraction=0.0, seed=2)
+    shaft_hz = rpm / 60.0
+    rec = dynamics.simulate(params, 5.0 / fault_frequencies(bearing, shaft_hz).bpfo_hz)
+    truth = rec.truth
+    gap_s = float(np.median(truth['exit_times_s'] - truth['entry_times_s']))
+    exit_rel = np.angle(np.exp(1j * (truth['exit_angles_rad'] + 0.5 * math.pi)))
+    shortfall = float(np.median(0.5 * defect.angle_rad(bearing) - exit_rel))
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    corr = sizing.path_correction(bearing, omega_c * gap_s, shaft_hz,
+                                  sizing.operating_deflections(bearing, load_n), 'onset')
+    assert corr.exit_shortfall_rad == pytest.approx(shortfall, rel=0.06)
