@@ -13,10 +13,10 @@ it stays pinched between the inner ring, which falls by y(t) towards its unloade
 and the receding corner, and it leaves with the speed of that balance. It then flies under
 centrifugal force and gravity, h(s) = h_rel + h' s + s^2/dm + g_r s^2 / (2 v^2) (v = omega_c
 dm / 2), and strikes the exit corner when the remaining angle is Delta_ex = sqrt((2 r h - h^2)
-/ (rho R_o)), before its centre reaches the edge. The defect angle is theta_d = Delta theta + phi_marker + Delta_ex, where
-phi_marker = Delta_en when the entry event marks the end of the de-stress (the AR-whitened
-entry pulse sits where the Hertz load curve Q ~ (1 - (phi/Delta_en)^2)^n ends with an infinite
-slope change) and 0 when it marks its onset.
+/ (rho R_o)), before its centre reaches the edge. The defect angle is theta_d = Delta theta +
+phi_marker + Delta_ex, where phi_marker is the release angle when the entry event marks the end
+of the de-stress (the AR-whitened entry pulse sits where the Hertz load curve ends with an
+infinite slope change) and 0 when it marks its onset.
 
 Aliasing (physics.md D5): timing gives theta_d mod phi (phi = 2 pi / Z). The decision uses
 features timing cannot give; see :func:`aliasing_decision`.
