@@ -20,6 +20,7 @@ from bearing_health.aliasing import decide_aliasing
 from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
 from bearing_health.errors import BearingHealthError, ParameterError, SignalError
 import numpy as np
+from scipy import fft as sp_fft
 
 LEVEL_OK = 'OK'
 LEVEL_WARN = 'WARN'
@@ -214,7 +215,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         raise SignalError(f'sample rate {fs:g} Hz is too low for the fault lines '
                           f'(need > {2 * nyquist_needed:.0f} Hz)')
     whitened, ar = sig.whiten(x, max_order=opt.max_ar_order)
-    spectrum = np.fft.rfft(whitened)
+    spectrum = sp_fft.rfft(whitened)
     max_env_hz = min(0.5 * fs, 5.0 * ff.bpfi_hz + 2 * shaft_hz)
     kurt = sig.fast_kurtogram(whitened, fs, max_level=opt.kurtogram_levels,
                               min_hz=max(2 * max_env_hz, 0.0), spectrum=spectrum)

@@ -35,6 +35,7 @@ import math
 from bearing_health import signal as sig
 from bearing_health.errors import SignalError
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import signal as sps
 
 MIN_PASSES = 8
@@ -284,8 +285,8 @@ def fractional_delays(whitened, centres, before_n, after_n, max_lag_n=4.0, itera
     seg = whitened[centres[:, None] + offsets[None, :]]
     seg = seg - seg.mean(axis=1, keepdims=True)
     size = 2 * offsets.size
-    spec = np.fft.rfft(seg, size, axis=1)
-    freqs = np.fft.rfftfreq(size)
+    spec = sp_fft.rfft(seg, size, axis=1)
+    freqs = sp_fft.rfftfreq(size)
     # The correlation only at the lags searched, evaluated straight from the cross-spectrum.
     lags = np.linspace(-max_lag_n, max_lag_n, int(round(2 * max_lag_n * upsample)) + 1)
     weight = np.full(freqs.size, 2.0)
@@ -317,8 +318,8 @@ def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=N
     padded = np.pad(whitened, pad)
     size = before_n + after_n
     seg = padded[(centres + pad)[:, None] + np.arange(-before_n, after_n)[None, :]]
-    spec = np.fft.rfft(seg, axis=1)
-    freqs = np.fft.rfftfreq(size)
+    spec = sp_fft.rfft(seg, axis=1)
+    freqs = sp_fft.rfftfreq(size)
     shifted = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
     if parts is None:
         return shifted.mean(axis=0), size
@@ -329,8 +330,8 @@ def _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, f
     """Return the whitened coherent mean above ``low_hz`` (window ``crop``) and its noise."""
     # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
     # reshape a long hump).
-    ramp = np.clip(np.fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
-    y = _smooth(np.fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
+    ramp = np.clip(sp_fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
+    y = _smooth(sp_fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
                 3)[crop]
     quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
     # The noise deviation, floored at a small share of the largest excursion before the exit
@@ -526,7 +527,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         kurt = sig.fast_kurtogram(w, fs_hz, max_level=5, min_hz=0.1 * fs_hz)
         impact_band_hz = kurt.band_hz
     if spectrum is None:
-        spectrum = np.fft.rfft(w)
+        spectrum = sp_fft.rfft(w)
     pivot_s = opt.pivot_s if opt.pivot_s else 3e-4
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
     if impact_envelope is None:

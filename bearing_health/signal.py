@@ -55,8 +55,8 @@ def autocorrelation(x, max_lag):
     n = x.size
     from scipy.fft import next_fast_len
     nfft = next_fast_len(n + int(max_lag) + 1, real=True)  # no circular wrap up to max_lag
-    spectrum = np.fft.rfft(x, nfft)
-    r = np.fft.irfft(spectrum * np.conj(spectrum), nfft)[:max_lag + 1]
+    spectrum = sp_fft.rfft(x, nfft)
+    r = sp_fft.irfft(spectrum * np.conj(spectrum), nfft)[:max_lag + 1]
     return r / n
 
 
@@ -154,7 +154,7 @@ def _band_kurtosis(spectrum, lo_bin, hi_bin):
     size = band.size
     while sp_fft.next_fast_len(size) != size:
         size -= 1
-    c = np.fft.ifft(band[:size])
+    c = sp_fft.ifft(band[:size])
     p = np.abs(c) ** 2
     m2 = p.mean()
     if m2 <= 0:
@@ -175,7 +175,7 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     if spectrum is None:
-        spectrum = np.fft.rfft(x - x.mean())
+        spectrum = sp_fft.rfft(x - x.mean())
     else:
         spectrum = np.asarray(spectrum).copy()
         spectrum[0] = 0.0
@@ -220,12 +220,12 @@ def analytic_band(x, fs_hz, band_hz=None, spectrum=None):
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     if spectrum is None:
-        spectrum = np.fft.fft(x - x.mean())
-    freqs = np.fft.fftfreq(n, 1.0 / fs_hz)
+        spectrum = sp_fft.fft(x - x.mean())
+    freqs = sp_fft.fftfreq(n, 1.0 / fs_hz)
     lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
     mask = (freqs > max(lo, 0.0)) & (freqs <= hi)
     one_sided = np.where(mask, 2.0 * spectrum, 0.0)
-    return np.fft.ifft(one_sided)
+    return sp_fft.ifft(one_sided)
 
 
 def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
@@ -251,7 +251,7 @@ def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
         gain[:edge] *= ramp
         gain[gain.size - edge:] *= ramp[::-1]
     full[lo_bin:hi_bin] = gain * spectrum[lo_bin:hi_bin]
-    return np.fft.ifft(full)
+    return sp_fft.ifft(full)
 
 
 def squared_envelope(x, fs_hz, band_hz=None):
@@ -269,10 +269,10 @@ def envelope_spectrum(envelope, fs_hz, max_hz=None, window=True):
     e = e - e.mean()
     if window:
         w = np.hanning(e.size)
-        amp = np.abs(np.fft.rfft(e * w)) * 2.0 / w.sum()
+        amp = np.abs(sp_fft.rfft(e * w)) * 2.0 / w.sum()
     else:
-        amp = np.abs(np.fft.rfft(e)) * 2.0 / e.size
-    freqs = np.fft.rfftfreq(e.size, 1.0 / fs_hz)
+        amp = np.abs(sp_fft.rfft(e)) * 2.0 / e.size
+    freqs = sp_fft.rfftfreq(e.size, 1.0 / fs_hz)
     if max_hz is not None:
         keep = freqs <= max_hz
         freqs, amp = freqs[keep], amp[keep]
@@ -334,7 +334,7 @@ def estimate_shaft_hz(x, fs_hz, nominal_hz=None, search_fraction=0.05, n_harmoni
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     w = np.hanning(n)
-    amp = np.abs(np.fft.rfft((x - x.mean()) * w))
+    amp = np.abs(sp_fft.rfft((x - x.mean()) * w))
     df = fs_hz / n
     if nominal_hz:
         lo, hi = nominal_hz * (1 - search_fraction), nominal_hz * (1 + search_fraction)
