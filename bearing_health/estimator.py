@@ -28,9 +28,9 @@ LEVEL_ERROR = 'ERROR'
 DEFAULT_LOAD_N = 1000.0
 
 
-# Relative error of the corrected size itself (MAE 5.0-5.5 % on the simulated 1-4 mm,
+# Relative error of the corrected size itself (MAE 4.4 % on the simulated 1-4 mm,
 # 300-3600 rpm, 0.5-5 kN grid at 15 dB, BENCHMARKS.md).
-METHOD_RELATIVE_UNCERTAINTY = 0.055
+METHOD_RELATIVE_UNCERTAINTY = 0.045
 # Standard uncertainty of the event markers themselves, in samples (measured against the
 # simulator's truth over the 1-4 mm grid at 15 dB, BENCHMARKS.md): the exit burst stands out
 # of the noise 1-4 samples after the first corner contact, the coherent de-stress onset is
