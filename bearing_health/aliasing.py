@@ -57,15 +57,17 @@ short windows' energy or is not consistent over the blocks of passes.
 from dataclasses import dataclass, replace
 import functools
 import math
+from statistics import median
 
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import check_signal, squared_envelope
+from bearing_health.signal import analytic_band_rfft, check_signal
 import numba
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import signal as sps
 
 LOW_BAND_EDGE_HZ = 60.0
@@ -297,6 +299,18 @@ def _impact_band(fs_hz, options):
     return (fs_hz / 8.0, 0.45 * fs_hz)
 
 
+def _impact_envelope(x, fs_hz, band_hz):
+    """
+    Return the squared envelope of the impact band (Randall, "Modern envelope analysis").
+
+    The record is zero-padded to a fast FFT length (a record's sample count can have large
+    prime factors); the band-pass kernel reaches a few samples, so only the last ones differ.
+    """
+    n_fft = sp_fft.next_fast_len(x.size, real=True)
+    spectrum = sp_fft.rfft(x, n_fft)
+    return np.abs(analytic_band_rfft(spectrum, n_fft, fs_hz, band_hz)[:x.size]) ** 2
+
+
 def _find_exits(env, fs_hz, period_s):
     """Impact (exit) times, seconds: one peak of the impact-band envelope per pass period."""
     smooth = max(1, int(2e-4 * fs_hz))
@@ -343,8 +357,29 @@ def _pair_events(exits, entries, gap_s, period_s):
 # --- feature 1: frequency ratio of the mode in the two stiffness states -------------------
 
 @functools.lru_cache(maxsize=16)
-def _band_sos(fs_hz, top_hz):
-    return sps.butter(6, [LOW_BAND_EDGE_HZ, top_hz], btype='band', fs=fs_hz, output='sos')
+def _band_sos(fs_hz, top_hz, low_pass=False):
+    """Return Butterworth sections (band or low-pass) and their step-response state (cached)."""
+    if low_pass:
+        sos = sps.butter(6, top_hz, btype='low', fs=fs_hz, output='sos')
+    else:
+        sos = sps.butter(6, [LOW_BAND_EDGE_HZ, top_hz], btype='band', fs=fs_hz, output='sos')
+    return sos, sps.sosfilt_zi(sos)
+
+
+def _filtfilt(filt, x):
+    """
+    Zero-phase filtering, as ``scipy.signal.sosfiltfilt`` (odd padding, default length).
+
+    ``filt`` is ``(sos, zi)`` from :func:`_band_sos`: the initial state is computed once.
+    """
+    sos, zi = filt
+    ntaps = 2 * sos.shape[0] + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
+    edge = min(3 * ntaps, x.size - 1)
+    ext = np.concatenate((2.0 * x[0] - x[edge:0:-1], x, 2.0 * x[-1] - x[-2:-edge - 2:-1]))
+    y, _ = sps.sosfilt(sos, ext, zi=zi * ext[0])
+    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    y = y[::-1]
+    return y[edge:y.size - edge] if edge > 0 else y
 
 
 def _low_band(x, fs_hz, band_hz):
@@ -356,26 +391,34 @@ def _low_band(x, fs_hz, band_hz):
     ``FINE_BAND_FACTOR`` x higher (at most 0.4 fs), at about 2.5 samples per its top period.
     """
     top = min(band_hz[1], 0.4 * fs_hz)
-    low = sps.sosfiltfilt(_band_sos(float(fs_hz), float(top)), x)
     q = max(1, int(fs_hz // (2.5 * top)))
     top_fine = min(FINE_BAND_FACTOR * top, 0.4 * fs_hz)
-    fine = low if top_fine <= top else sps.sosfiltfilt(_band_sos(float(fs_hz),
-                                                                 float(top_fine)), x)
     q_fine = max(1, int(fs_hz // (2.5 * top_fine)))
-    return low[::q], fs_hz / q, (fine[::q_fine], fs_hz / q_fine, top_fine)
+    if top_fine <= top or q % q_fine:
+        low = _filtfilt(_band_sos(float(fs_hz), float(top)), x)
+        fine = low if top_fine <= top else _filtfilt(_band_sos(float(fs_hz), float(top_fine)), x)
+        return (np.ascontiguousarray(low[::q]), fs_hz / q,
+                (np.ascontiguousarray(fine[::q_fine]), fs_hz / q_fine, top_fine))
+    # The wide band first, then the narrow one from it at the wide band's rate (a low-pass
+    # at ``top``; the wide band already has the high-pass edge): half the filtering work.
+    fine = np.ascontiguousarray(_filtfilt(_band_sos(float(fs_hz), float(top_fine)), x)[::q_fine])
+    f_fine = fs_hz / q_fine
+    low = _filtfilt(_band_sos(f_fine, float(top), low_pass=True), fine)
+    step = q // q_fine
+    return np.ascontiguousarray(low[::step]), fs_hz / q, (fine, f_fine, top_fine)
 
 
-def _segments(y, fs_hz, windows, order):
-    out = []
-    for a, b in windows:
-        i0, i1 = int(math.ceil(a * fs_hz)), int(math.floor(b * fs_hz))
-        if i0 >= 0 and i1 <= y.size and i1 - i0 > order + 2:
-            out.append(y[i0:i1])
-    return out
+def _window_bounds(n_samples, fs_hz, windows):
+    """Return (starts, lengths) in samples of the windows (seconds) that lie in the record."""
+    w = np.asarray(windows, dtype=np.float64).reshape(-1, 2)
+    i0 = np.ceil(w[:, 0] * fs_hz).astype(np.int64)
+    i1 = np.floor(w[:, 1] * fs_hz).astype(np.int64)
+    ok = (i0 >= 0) & (i1 <= n_samples) & (i1 > i0)
+    return i0[ok], (i1 - i0)[ok]
 
 
 @numba.njit(cache=True, fastmath=True)
-def _lp_normal_equations(joined, lengths, order):
+def _lp_normal_equations(y, starts, lengths, order):
     """
     Covariance-method linear prediction over joined segments: (D^T D, D^T s).
 
@@ -386,12 +429,9 @@ def _lp_normal_equations(joined, lengths, order):
     """
     r = np.zeros((order + 1, order + 1))
     cov = np.empty((order + 1, order + 1))
-    start = 0
-    for length in lengths:
-        seg = joined[start:start + length]
-        start += length
-        if length <= order:
-            continue
+    for k in range(lengths.size):
+        length = lengths[k]
+        seg = y[starts[k]:starts[k] + length]
         for j in range(order + 1):
             acc = 0.0
             for n in range(order, length):
@@ -411,7 +451,7 @@ def _lp_normal_equations(joined, lengths, order):
     return normal, r[0, 1:].copy()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model='numpy')
 def _complex_solve(a, b):
     """
     Solve a small complex system by Gaussian elimination with partial pivoting (in place).
@@ -419,23 +459,26 @@ def _complex_solve(a, b):
     Returns an empty array when ``a`` is singular to working precision.
     """
     m = b.size
-    scale = 0.0
+    scale = 0.0  # squared magnitudes throughout (no square roots)
     for i in range(m):
         for j in range(m):
-            scale = max(scale, abs(a[i, j]))
+            scale = max(scale, a[i, j].real ** 2 + a[i, j].imag ** 2)
     for col in range(m):
         piv = col
+        best = a[col, col].real ** 2 + a[col, col].imag ** 2
         for i in range(col + 1, m):
-            if abs(a[i, col]) > abs(a[piv, col]):
-                piv = i
-        if abs(a[piv, col]) <= 1e-14 * scale:
+            mag = a[i, col].real ** 2 + a[i, col].imag ** 2
+            if mag > best:
+                piv, best = i, mag
+        if best <= 1e-28 * scale:
             return np.empty(0, dtype=np.complex128)
         if piv != col:
             for j in range(m):
                 a[col, j], a[piv, j] = a[piv, j], a[col, j]
             b[col], b[piv] = b[piv], b[col]
+        inv_pivot = 1.0 / a[col, col]
         for i in range(col + 1, m):
-            f = a[i, col] / a[col, col]
+            f = a[i, col] * inv_pivot
             for j in range(col, m):
                 a[i, j] -= f * a[col, j]
             b[i] -= f * b[col]
@@ -448,8 +491,8 @@ def _complex_solve(a, b):
     return x
 
 
-@numba.njit(cache=True)
-def _modal_energies(joined, lengths, poles, n_upper):
+@numba.njit(cache=True, error_model='numpy')
+def _modal_energies(y, starts, lengths, poles, n_upper):
     """
     Energy of each of the first ``n_upper`` modes z^n summed over the segments (Prony).
 
@@ -463,64 +506,89 @@ def _modal_energies(joined, lengths, poles, n_upper):
     rhs = np.empty(m, dtype=np.complex128)
     power = np.empty(m, dtype=np.complex128)
     conj = poles.conjugate()
-    start = 0
-    for length in lengths:
-        rhs[:] = 0.0
-        power[:] = 1.0
-        # V^H s, all modes' power sequences advanced together; power ends at conj(z)^L.
-        for n in range(length):
-            v = joined[start + n]
-            for a in range(m):
+    # 1 / (1 - q) does not depend on the segment; NaN marks q = 1 (the sum is then L).
+    inv = np.empty((m, m), dtype=np.complex128)
+    for a in range(m):
+        for b in range(m):
+            q = conj[a] * poles[b]
+            inv[a, b] = np.nan if abs(1.0 - q) < 1e-9 else 1.0 / (1.0 - q)
+    for seg in range(lengths.size):
+        length = lengths[seg]
+        # V^H s for the upper poles, their power sequences advanced together (power ends at
+        # conj(z)^L); the conjugate poles' sums are the conjugates (the signal is real).
+        rhs[:n_upper] = 0.0
+        power[:n_upper] = 1.0
+        for n in range(starts[seg], starts[seg] + length):
+            v = y[n]
+            for a in range(n_upper):
                 rhs[a] += v * power[a]
                 power[a] *= conj[a]
-        start += length
+        for a in range(n_upper):
+            rhs[n_upper + a] = rhs[a].conjugate()
+            power[n_upper + a] = power[a].conjugate()
         for a in range(m):
-            for b in range(m):
-                q = conj[a] * poles[b]
-                if abs(1.0 - q) < 1e-9:
+            for b in range(a, m):
+                if np.isnan(inv[a, b].real):
                     gram[a, b] = length
                 else:
-                    gram[a, b] = (1.0 - power[a] * power[b].conjugate()) / (1.0 - q)
+                    gram[a, b] = (1.0 - power[a] * power[b].conjugate()) * inv[a, b]
+                gram[b, a] = gram[a, b].conjugate()  # Hermitian
         coef = _complex_solve(gram, rhs)
         if coef.size == 0:
             return np.full(n_upper, np.nan)
-        for k in range(n_upper):
-            q2 = abs(poles[k]) ** 2
-            norm = length if abs(1.0 - q2) < 1e-9 else (1.0 - abs(power[k]) ** 2) / (1.0 - q2)
-            energy[k] += 2.0 * abs(coef[k]) ** 2 * norm
+        for a in range(n_upper):
+            q2 = abs(poles[a]) ** 2
+            norm = length if abs(1.0 - q2) < 1e-9 else (1.0 - abs(power[a]) ** 2) / (1.0 - q2)
+            energy[a] += 2.0 * abs(coef[a]) ** 2 * norm
     return energy
 
 
-def _segment_modes(segments, fs_hz, order):
+@numba.njit(cache=True)
+def _modes_kernel(y, starts, lengths, order):
+    """
+    Return the upper poles of the joint linear predictor and their modal energies.
+
+    Roots of z^p - a_1 z^(p-1) - ... - a_p are the eigenvalues of the companion matrix; the
+    poles with a positive imaginary part (above 1e-9) are kept, with their conjugates for
+    the Prony amplitudes.
+    """
+    normal, rhs = _lp_normal_equations(y, starts, lengths, order)
+    ridge = 1e-12 * np.trace(normal)
+    for i in range(order):
+        normal[i, i] += ridge
+    a = np.linalg.solve(normal, rhs)
+    companion = np.zeros((order, order), dtype=np.complex128)
+    companion[0, :] = a
+    for i in range(1, order):
+        companion[i, i - 1] = 1.0
+    poles = np.linalg.eigvals(companion)
+    upper = poles[poles.imag > 1e-9]
+    if upper.size == 0:
+        return upper, np.zeros(0)
+    allp = np.concatenate((upper, upper.conjugate()))
+    return upper, _modal_energies(y, starts, lengths, allp, upper.size)
+
+
+def _segment_modes(y, fs_hz, bounds, order):
     """
     Joint linear prediction over free-response segments, then modal energies (Prony).
 
-    Returns a list of (frequency_hz, damping_ratio, energy) for the complex pole pairs.
+    ``bounds`` are the segments' (starts, lengths) in samples of ``y`` (:func:`_window_bounds`);
+    segments of ``order + 2`` samples or fewer are left out. Returns a list of (frequency_hz,
+    damping_ratio, energy) for the complex pole pairs.
     """
-    if not segments:
+    keep = bounds[1] > order + 2
+    if not np.any(keep):
         return []
-    joined = np.concatenate(segments).astype(np.float64)
-    lengths = np.array([seg.size for seg in segments], dtype=np.int64)
-    normal, rhs = _lp_normal_equations(joined, lengths, order)
     try:
-        a = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(order), rhs)
+        upper, energy = _modes_kernel(y, bounds[0][keep], bounds[1][keep], order)
     except np.linalg.LinAlgError:
         return []
-    # Roots of z^p - a_1 z^(p-1) - ... - a_p: eigenvalues of the companion matrix.
-    companion = np.zeros((order, order))
-    companion[0, :] = a
-    companion[np.arange(1, order), np.arange(order - 1)] = 1.0
-    poles = np.linalg.eigvals(companion)
-    upper = [complex(p) for p in poles if p.imag > 1e-9]
-    if not upper:
-        return []
-    allp = np.array(upper + [p.conjugate() for p in upper], dtype=np.complex128)
-    energy = _modal_energies(joined, lengths, allp, len(upper))
-    if not np.all(np.isfinite(energy)):
+    if upper.size == 0 or not np.all(np.isfinite(energy)):
         return []
     modes = []
     for k, p in enumerate(upper):
-        log_r, arg = math.log(abs(p)), float(np.angle(p))
+        log_r, arg = math.log(abs(p)), math.atan2(p.imag, p.real)
         modes.append((arg * fs_hz / (2.0 * math.pi), -log_r / math.hypot(log_r, arg),
                       energy[k]))
     return modes
@@ -552,9 +620,11 @@ def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, order
     band_lo = options.mode_band_hz[0]
     band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
     out = []
+    rest_bounds = _window_bounds(y.size, fs_hz, rest_windows)
+    gap_bounds = _window_bounds(y.size, fs_hz, gap_windows)
     for order in orders:
-        rest_modes = _segment_modes(_segments(y, fs_hz, rest_windows, order), fs_hz, order)
-        gap_modes = _segment_modes(_segments(y, fs_hz, gap_windows, order), fs_hz, order)
+        rest_modes = _segment_modes(y, fs_hz, rest_bounds, order)
+        gap_modes = _segment_modes(y, fs_hz, gap_bounds, order)
         candidates = sorted((m for m in rest_modes if band_lo <= m[0] <= band_hi
                              and -0.02 <= m[1] <= MAX_DAMPING), key=lambda m: -m[2])
         for rest in candidates:
@@ -586,7 +656,7 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
     first = [f[1] for f in first]
     # The free response decays (a few % damping): keep the first ``max_cycles`` periods of
     # each window, where the ringing stands above the noise, in both states alike.
-    length_s = options.max_cycles / float(np.median(first))
+    length_s = options.max_cycles / float(median(first))
     gap_windows = _truncate(gap_windows, length_s / max(ratio_floor, 0.5))
     rest_windows = _truncate(rest_windows, length_s)
     found = _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor,
@@ -602,10 +672,10 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
         got = _ratio_once(y, fs_hz, gap_windows[part], rest_windows[part], options,
                           ratio_floor, block_orders)
         if got:
-            blocks.append(float(np.median([g[0] for g in got])))
-    return (float(np.median(ratios)), float(np.median([f[1] for f in found])),
-            float(np.median([f[2] for f in found])), ratios, blocks,
-            (float(np.median([f[3] for f in found])), float(np.median([f[4] for f in found]))))
+            blocks.append(float(median([g[0] for g in got])))
+    return (float(median(ratios)), float(median([f[1] for f in found])),
+            float(median([f[2] for f in found])), ratios, blocks,
+            (float(median([f[3] for f in found])), float(median([f[4] for f in found]))))
 
 
 # --- feature 1b: the same ratio from windows too short for linear prediction -------------
@@ -637,7 +707,7 @@ def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
     Each window contributes its first ``cycles`` periods of the guess.
     """
     n = int(min(cycles / f_guess_hz * fs_hz,
-                np.median([b - a for a, b in windows]) * fs_hz))
+                median([b - a for a, b in windows]) * fs_hz))
     if n < 8:
         return None
     starts = [int(math.ceil(a * fs_hz)) for a, _ in windows]
@@ -1028,7 +1098,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     band_hz = _impact_band(fs_hz, opt)
     env = None
     if exit_times_s is None:
-        env = squared_envelope(x, fs_hz, band_hz)
+        env = _impact_envelope(x, fs_hz, band_hz)
         exit_times_s = _find_exits(env, fs_hz, period_s)
         evidence['events'] = 'located here'
         steps = np.diff(exit_times_s) / period_s
@@ -1068,7 +1138,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     guard_s = max(2e-4, half_width / omega_c)
     try:
         if env is None:
-            env = squared_envelope(x, fs_hz, band_hz)
+            env = _impact_envelope(x, fs_hz, band_hz)
         burst = _rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold)
     except (ValueError, FloatingPointError, np.linalg.LinAlgError):
         burst = None
@@ -1080,8 +1150,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     entry_guard = max(1.5 / fd, half_width / omega_c)
     gap_windows = [(a + entry_guard + margin_s, b - margin_s) for a, b, _ in rows]
     rest_windows = [(b + 1.5 / fd + margin_s, c - 1.5 / fd - margin_s) for _, b, c in rows]
-    gap_len = float(np.median([b - a for a, b in gap_windows]))
-    rest_len = float(np.median([b - a for a, b in rest_windows]))
+    gap_len = float(median([b - a for a, b in gap_windows]))
+    rest_len = float(median([b - a for a, b in rest_windows]))
     ratio_floor = max(0.3, 0.6 * r_long)
     try:
         measured = _frequency_ratio(y, fd, gap_windows, rest_windows, opt, ratio_floor)
@@ -1110,11 +1180,11 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         # ``ratio_sd_floor`` (log units).
         if len(blocks) >= 3:
             log_b = np.log(blocks)
-            block_sd = 1.4826 * float(np.median(np.abs(log_b - np.median(log_b))))
+            block_sd = 1.4826 * float(median(np.abs(log_b - median(log_b))))
         else:
             block_sd = 0.2
         log_o = np.log(all_ratios)
-        order_sd = 1.4826 * float(np.median(np.abs(log_o - np.median(log_o))))
+        order_sd = 1.4826 * float(median(np.abs(log_o - median(log_o))))
         meas_sd = max(order_sd,
                       block_sd / math.sqrt(max(len(blocks), 1)), opt.ratio_sd_floor)
         # Each hypothesis: the measured log ratio is c x its prediction, c uniform over
