@@ -117,6 +117,10 @@ class AliasingOptions:
         Shortest window of the shorter state, in periods of the slowest hypothesised mode,
         for the fixed-mode fit (a second reading of the ratio; the only one when the windows
         are under ``min_cycles``).
+    min_short_cycles_against_bias : float
+        The same for a fixed-mode reading that leans against the fit's bias in windows under
+        a period (the quasi-static step lowers the short state's fitted frequency): short gap
+        windows reading the shorter spall, short rest windows the longer one.
     min_short_t : float
         Least block t value of that fit's log residual ratio for it to count.
     compression_range : (float, float)
@@ -149,6 +153,7 @@ class AliasingOptions:
     defect_depth_m: float = 1e-3
     model_spread: float = 0.05
     min_short_cycles: float = 1.0
+    min_short_cycles_against_bias: float = 0.5
     min_short_t: float = 3.0
     compression_range: tuple = (0.75, 1.05)
     ratio_sd_floor: float = 0.02
@@ -172,6 +177,8 @@ class AliasingOptions:
         require_range('defect_depth_m', self.defect_depth_m, 0.0, 0.05, low_inclusive=False)
         require_range('model_spread', self.model_spread, 0.0, 2.0)
         require_range('min_short_cycles', self.min_short_cycles, 0.2, 20.0)
+        require_range('min_short_cycles_against_bias', self.min_short_cycles_against_bias, 0.2,
+                      20.0)
         require_range('min_short_t', self.min_short_t, 0.0, 1e3)
         c_lo, c_hi = (float(v) for v in self.compression_range)
         require_range('compression_range[0]', c_lo, 0.1, 1.0)
@@ -863,15 +870,23 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
             f'cycles): ratio {found["short_window_ratio_measured"]:.3f}, block t '
             f'{found["short_window_t"]:+.1f}')
     free = math.log(found['short_window_ratio_measured'])
-    if found['short_window_cycles'] < options.min_short_cycles:
-        return None, f'{text}: under {options.min_short_cycles:g} cycles'
+    mid = 0.5 * (log_ratios[0] + log_ratios[1])
+    cycles = found['short_window_cycles']
+    if cycles < options.min_short_cycles:
+        # Under a period the fit, which has no offset term, takes the quasi-static step of the
+        # stiffness change (the shaft settling to its new sag, physics.md D5 (i)) for a flatter,
+        # lower-frequency mode: the short state's frequency reads low. A reading that leans
+        # against that bias (short gap windows reading the shorter spall, short rest windows
+        # the longer one) may decide from ``min_short_cycles_against_bias`` periods.
+        against_bias = (free > mid) if gap_is_short else (free < mid)
+        if not (against_bias and cycles >= options.min_short_cycles_against_bias):
+            return None, f'{text}: under {options.min_short_cycles:g} cycles'
     if found['short_window_explained'] < 0.5:
         return None, f'{text}: the mode explains under half of the windows energy'
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
             options.min_short_t:
         return None, f'{text}: not consistent over the pass blocks'
     # The residual comparison and the free best fit must agree on the side.
-    mid = 0.5 * (log_ratios[0] + log_ratios[1])
     if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
         return None, f'{text}: the free fit and the hypothesis residuals disagree'
     return free, text

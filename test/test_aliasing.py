@@ -183,6 +183,30 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n
     assert near_long is expected
 
 
+def test_windows_under_a_period_decide_only_against_the_fit_bias():
+    # At 3000 rpm the gap of a 10 deg / 50 deg pair lasts under one period of its mode. The
+    # fixed-mode fit, without an offset term, reads the short state's mode low there (the
+    # quasi-static step); so a reading of the shorter spall (against that bias) may decide,
+    # a reading of the longer one (with it) may not.
+    short = Case(B6205, 10.0, 3000.0, 1000.0, seed=27)
+    decision = short.decide()
+    ev = decision.evidence
+    assert 0.5 <= ev['short_window_cycles'] < 1.0
+    assert ev['short_window_state'] == 'gap'
+    assert decision.beyond_one_spacing is False, decision.reason
+    assert ev['decided_by'].startswith('fixed-mode')
+    strict = short.decide(min_short_cycles_against_bias=1.0)
+    assert strict.beyond_one_spacing is None
+    long_ = Case(B6205, 50.0, 3000.0, 2000.0, seed=25)
+    decision = long_.decide(burst_threshold=1e6)
+    ev = decision.evidence
+    assert ev['short_window_cycles'] < 1.0
+    assert ev['short_window_ratio_measured'] < math.sqrt(ev['freq_ratio_short']
+                                                         * ev['freq_ratio_long'])
+    assert decision.beyond_one_spacing is None
+    assert 'under 1 cycles' in decision.reason
+
+
 SHIFTS_MS = [(0.15, 0.06), (-0.15, 0.06), (0.0, -0.06)]
 
 
