@@ -31,8 +31,12 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    each hypothesis then fixes the mode frequency in the other state. One damped mode of that
    fixed frequency, with free amplitude and phase per window (no offset term), is fitted to
    every short window; the residual over all windows, scanned over the ratio, gives the best
-   ratio and which hypothesis fits better, with its significance from blocks of passes. It
-   works from one period of the mode per window (linear prediction needs 2.5).
+   ratio and which hypothesis fits better, with its significance and the scatter of the
+   ratio from blocks of passes. It works from one period of the mode per window (linear
+   prediction needs 2.5), from half a period when it reads against its own bias (no offset
+   term: the quasi-static step of the stiffness change makes the short state's mode read
+   low, so short gap windows reading "shorter" or short rest windows reading "longer" are
+   conservative readings).
 
 **How a reading decides** (physics.md D4/D5, Rayleigh's quotient). The structure around the
 bearing (shaft bending, housing compliance, masses) takes a share of the modal strain
@@ -762,6 +766,20 @@ def _fixed_mode_residuals(data, mask, fs_hz, freqs_hz, zeta):
     return (np.sum(data ** 2, axis=1)[None, :] - explained).T
 
 
+def _parabolic_minimum(x, values):
+    """Return the abscissa of the least value, refined by a parabola through its neighbours."""
+    k = int(np.argmin(values))
+    if k == 0 or k == values.size - 1:
+        return float(x[k])
+    y0, y1, y2 = (float(v) for v in values[k - 1:k + 2])
+    curvature = y0 - 2.0 * y1 + y2
+    if curvature <= 0.0:
+        return float(x[k])
+    # Uniform grid: vertex offset in steps, within half a step of the least point.
+    step = float(x[k + 1] - x[k])
+    return float(x[k]) + step * max(-0.5, min(0.5, 0.5 * (y0 - y2) / curvature))
+
+
 def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, options,
                         pivot_s, margin_s):
     """
@@ -809,7 +827,14 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     block_scores = np.array(scores[:-1])
     spread = float(np.std(block_scores, ddof=1))
     t_value = float(np.mean(block_scores)) / max(spread / math.sqrt(len(blocks)), 1e-9)
-    return {'short_window_ratio_measured': float(ratios[best]),
+    # The free ratio between the scan points (parabola through the least residual and its
+    # neighbours), and its measured scatter: the blocks' free ratios, spread / sqrt(blocks).
+    log_scan = np.log(scan)
+    free = _parabolic_minimum(log_scan, total[14:])
+    block_free = [_parabolic_minimum(log_scan, res[part, 14:].sum(axis=0)) for part in blocks]
+    free_sd = float(np.std(block_free, ddof=1)) / math.sqrt(len(blocks))
+    return {'short_window_ratio_measured': math.exp(free),
+            'short_window_ratio_log_sd': free_sd,
             'short_window_log_residual_ratio': scores[-1],
             'short_window_t': t_value,
             'short_window_blocks_agree': float(np.all(np.sign(block_scores)
@@ -823,7 +848,7 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
 def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, dampings,
                            log_ratios, options, pivot_s, margin_s, evidence):
     """
-    Return ``(free log frequency ratio or None, note)`` from the short-window fit.
+    Return ``((free log frequency ratio, its sd) or None, note)`` from the short-window fit.
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
     linear-prediction mode. Gates (any failing gives None with the note): at least
@@ -889,7 +914,7 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     # The residual comparison and the free best fit must agree on the side.
     if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
         return None, f'{text}: the free fit and the hypothesis residuals disagree'
-    return free, text
+    return (free, found['short_window_ratio_log_sd']), text
 
 
 def _range_vote(reading, log_ratios, sd, options):
@@ -941,8 +966,8 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
 
     ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
-    fixed-mode fit's log ratio or None. Either may decide; if the two lean to opposite sides
-    nothing is decided; when both decide the clearer one gives the score (they are two reads
+    fixed-mode fit's (log ratio, sd) or None. Either may decide; if the two lean to opposite
+    sides nothing is decided; when both decide the clearer one gives the score (they are two reads
     of one quantity, not independent evidence). ``need_support``: a decision also needs a
     clear lean of the linear-prediction reading (its windows were too short to decide).
     """
@@ -950,7 +975,9 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     if lp_vote is not None:
         votes.append(('linear prediction', lp_vote, lp_note))
     if free is not None:
-        vote = _range_vote(free, log_ratios, 0.5 * SHORT_FIT_TOLERANCE, options)
+        # Its scatter: as measured over the blocks of passes, at least the scan's resolution.
+        vote = _range_vote(free[0], log_ratios, max(0.5 * SHORT_FIT_TOLERANCE, free[1]),
+                           options)
         note = f'{short_note}: {vote[2]}' if vote[2] else short_note
         votes.append(('fixed-mode fit', vote, note))
     elif short_note:
