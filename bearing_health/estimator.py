@@ -272,8 +272,12 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     pivot_s = (sizing.corner_angle_rad(bearing, defl.approach_m)
                / cage_speed_rad_s(bearing, shaft_eff))
     try:
+        release_s = sizing.release_time_s(bearing, shaft_eff, defl,
+                                          math.radians(opt.defect_angle_from_load_deg),
+                                          opt.shaft_mass_kg)
         events = ev.detect_events(x, fs, 1.0 / bpfo,
-                                  ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s),
+                                  ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s,
+                                                  release_s=release_s),
                                   whitened=whitened, impact_band_hz=kurt.band_hz,
                                   spectrum=spectrum)
     except SignalError as error:

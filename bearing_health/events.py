@@ -62,7 +62,10 @@ class EventOptions:
     de-stress candidate (the de-stress onset can be weaker than the free-flight or inner-ring
     response that follows it at low speed and high load). ``exit_lead_correction``: the same
     for the exit onset, read at a low threshold: the re-stress is abrupt (an impulse rises at
-    once), so the full kernel lead at the threshold's relative level is added back (1).
+    once), so the full kernel lead at the threshold's level relative to the first arrival's
+    peak is added back (1). ``release_s``: the path model's time from the de-stress onset to
+    the element's release from the entry corner (:func:`bearing_health.sizing.release_time_s`);
+    a weak arrival there that opens the exit burst is skipped (None: no check).
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
@@ -89,6 +92,7 @@ class EventOptions:
     lead_correction: float = 0.0
     entry_bridge: float = 0.5
     exit_lead_correction: float = 1.0
+    release_s: float = None
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.1
     min_gap_samples: float = 3.0
@@ -227,6 +231,96 @@ def _burst_onset(energy, start, stop, level, max_quiet_n):
             if quiet > max_quiet_n:
                 break
     return _crossing(energy, first, level)
+
+
+def _arrivals(energy, onset, stop, level, valley=0.5):
+    """
+    Split a burst from ``onset`` to ``stop`` into arrivals at its valleys.
+
+    A valley is a local minimum under ``level`` or under ``valley`` times the arrival's peak so
+    far. Returns a list of ``(onset_index, peak_value, onset_level)``: an arrival after a
+    valley starts where it rises through the valley's own level (at least ``level``).
+    """
+    out = []
+    start, start_level = float(onset), level
+    i = min(int(math.floor(onset)) + 1, stop)
+    peak = float(energy[i])
+    while i < stop:
+        while i < stop and energy[i + 1] >= energy[i]:
+            i += 1
+        peak = max(peak, float(energy[i]))
+        j = i
+        while j < stop and energy[j + 1] < energy[j]:
+            j += 1
+        if j >= stop:
+            break
+        if energy[j] <= level or energy[j] < valley * peak:
+            out.append((start, peak, start_level))
+            start_level = max(level, float(energy[j]))
+            k = j
+            while k < stop and energy[k + 1] <= start_level:
+                k += 1
+            start, peak, i = _crossing(energy, k + 1, start_level), float(energy[k + 1]), k + 1
+        else:
+            i = j
+    out.append((start, max(peak, float(energy[stop])), start_level))
+    return out
+
+
+def _past_sidelobes(energy, onset, stop, level, kernel, factor=2.0):
+    """
+    Move a burst onset past leading arrivals that are the band kernel's sidelobes of later ones.
+
+    ``kernel`` is the band kernel's squared envelope (peak 1 at its centre): a zero-phase band
+    repeats a strong arrival a few samples ahead at a few % of its power. An arrival weaker than
+    ``factor`` times what the later samples put on its peak that way is skipped.
+    """
+    parts = _arrivals(energy, onset, stop, level)
+    mid = kernel.size // 2
+    for (start, _, start_level), (following, _, _) in zip(parts[:-1], parts[1:]):
+        lo = int(math.floor(start)) + 1
+        hi = int(math.floor(following)) + 1
+        top = lo + int(np.argmax(energy[lo:hi]))
+        later = np.arange(hi, stop + 1)
+        lags = np.clip(mid + top - later, 0, kernel.size - 1)
+        if energy[top] >= factor * float(np.max(energy[later] * kernel[lags])):
+            return start, start_level
+    return parts[-1][0], parts[-1][2]
+
+
+def _exit_onset(energy, onset, stop, level, base, n, fs_hz, band_hz, opt):
+    """
+    Exit onset from a threshold crossing, with the band kernel's lead added back.
+
+    The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
+    threshold's level relative to the impulse (an impulse rises at once): the lead is read at
+    that level relative to the peak of the arrival the crossing opens (:func:`_arrivals`).
+    """
+    local_peak = _arrivals(energy, onset, stop, level)[0][1]
+    if local_peak > level and opt.exit_lead_correction > 0.0:
+        onset += opt.exit_lead_correction * _kernel_lead_n(
+            n, fs_hz, band_hz, (level - base) / (local_peak - base))
+    return onset
+
+
+def _past_release(exit_i, burst_i, entry_i, timing, release_n):
+    """
+    Exit onset past the release transient, when the burst starts with it.
+
+    The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
+    model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
+    onset read at the low threshold of a clean record takes for the first exit contact. An
+    arrival that starts there and is weaker than the burst that follows it is skipped.
+    """
+    energy, stop, level = timing[0], timing[1], timing[2]
+    parts = _arrivals(energy, burst_i, stop, level)
+    tolerance = max(2.0, 0.2 * release_n)
+    if len(parts) < 2 or abs(exit_i - (entry_i + release_n)) > tolerance:
+        return exit_i
+    if parts[0][1] >= max(part[1] for part in parts[1:]):
+        return exit_i
+    onset, _, onset_level = parts[1]
+    return _exit_onset(energy, onset, stop, onset_level, *timing[3:])
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
@@ -616,15 +710,11 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     level_hi = base_hi + max(opt.exit_threshold * sd_hi,
                              opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
-    exit_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
-    # The zero-phase band spreads the impulse ahead of its onset by its kernel's lead at the
-    # relative level of the threshold (an impulse rises at once): add the lead back.
-    first = int(math.floor(exit_i))
-    local_peak = float(ens_hi[first:min(i_peak, first + quiet_n) + 1].max())
-    if local_peak > level_hi and opt.exit_lead_correction > 0.0:
-        exit_i += opt.exit_lead_correction * _kernel_lead_n(
-            n, fs_hz, timing_band, (level_hi - base_hi) / (local_peak - base_hi))
-    exit_shift_n = float(offsets[0]) + exit_i
+    burst_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
+    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi,
+                                           _band_kernel(min(n, 1 << 12), fs_hz, timing_band))
+    timing = (ens_hi, i_peak, level_hi, base_hi, n, fs_hz, timing_band, opt)
+    exit_i = _exit_onset(ens_hi, burst_i, i_peak, burst_level, *timing[3:])
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     rows_lo = lo_c[grid]
     ens_lo = rows_lo.mean(axis=0)
@@ -662,6 +752,9 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   'the entry-to-exit gap is not resolved at '
                                   f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
+    if opt.release_s:
+        exit_i = _past_release(exit_i, burst_i, entry_i, timing, opt.release_s * fs_hz)
+    exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
         raise SignalError(f'entry-to-exit gap is {ensemble_gap_n:.1f} samples: not resolvable '

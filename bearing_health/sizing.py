@@ -126,7 +126,7 @@ def _corner_rate(bearing, omega_c, h_m):
     return omega_c * angle * rho_ro / max(r - min(h_m, r), 1e-9)
 
 
-def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, t_end_s, exponent):
+def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, exponent, t_end_s):
     """
     Follow the element over the entry corner until it is released, or until ``t_end_s``.
 
@@ -164,6 +164,23 @@ def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, t_end_s, ex
         t += step
 
 
+def _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg):
+    """Inner-ring extra drop along the element (m), its mode (rad/s) and the load exponent."""
+    drop = max(deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad), 0.0)
+    k = deflections.unloaded_stiffness_n_per_m
+    ring_omega = math.sqrt(k / shaft_mass_kg) if drop > 0.0 and math.isfinite(k) and k > 0.0 \
+        else 0.0
+    return drop, ring_omega, bearing.load_exponent
+
+
+def release_time_s(bearing, shaft_hz, deflections, defect_centre_angle_rad=0.0,
+                   shaft_mass_kg=1.0):
+    """Time (s) from the de-stress onset to the element's release from the entry corner."""
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
+    return _release(bearing, omega_c, deflections, *ring, math.inf)[0]
+
+
 def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker='completion',
                     depth_m=None, defect_centre_angle_rad=0.0, extra_spacings=0,
                     shaft_mass_kg=1.0):
@@ -184,21 +201,14 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     rho = 0.5 * bearing.pitch_diameter_m
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     v = omega_c * rho
-    drop = deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad)
-    k = deflections.unloaded_stiffness_n_per_m
-    ring_omega = math.sqrt(k / shaft_mass_kg) if drop > 0.0 and math.isfinite(k) and k > 0.0 \
-        else 0.0
-    exponent = bearing.load_exponent
+    ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
     gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
     if entry_marker == 'completion':
-        t_sep, _, _, _ = _release(bearing, omega_c, deflections, max(drop, 0.0), ring_omega,
-                                  math.inf, exponent)
-        phi_marker = omega_c * t_sep
+        phi_marker = omega_c * _release(bearing, omega_c, deflections, *ring, math.inf)[0]
     else:
         phi_marker = 0.0
     t_strike = (gap_angle + phi_marker) / omega_c
-    t_rel, h, speed, released = _release(bearing, omega_c, deflections, max(drop, 0.0),
-                                         ring_omega, t_strike, exponent)
+    t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_strike)
     tau = max(t_strike - t_rel, 0.0) if released else 0.0
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
