@@ -938,6 +938,10 @@ def _range_vote(reading, log_ratios, sd, options):
 
     d_short, d_long = distance(short_range), distance(long_range)
     lean = 1.0 if d_short < d_long else -1.0
+    if sd > lr_s - lr_l:
+        # Not resolved: the reading scatters by more than the predictions' separation.
+        return None, lean, (f'the reading scatters (log sd {sd:.3f}) by more than the '
+                            f'separation of the predictions')
     if reading > short_range[1] + sd:
         return None, lean, 'less shift than the shorter hypothesis allows'
     if reading < long_range[0]:

@@ -247,6 +247,11 @@ def test_compression_model_is_one_sided():
     close = (math.log(0.857), math.log(0.816))
     assert _range_vote(close[0], close, sd, opt)[0] is None
     assert _range_vote(1.1 * close[1], close, sd, opt)[0] < 0.0
+    # A reading that scatters by more than the whole separation resolves neither, wherever
+    # it falls (it may still lean).
+    wide = 1.2 * (close[0] - close[1])
+    assert _range_vote(1.1 * close[1], close, wide, opt)[0] is None
+    assert _range_vote(1.1 * close[1], close, wide, opt)[1] < 0.0
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
