@@ -116,6 +116,7 @@ class PathCorrection:
     exit_shortfall_rad: float
     flight_m: float
     drop_at_strike_m: float
+    radial_speed_m_s: float = 0.0
 
 
 def _corner_rate(bearing, omega_c, h_m):
@@ -214,9 +215,10 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
     accel = 2.0 * v * v / bearing.pitch_diameter_m + g_radial  # centrifugal + gravity
     h = h + speed * tau + 0.5 * accel * tau * tau
-    if depth_m is not None:
-        h = min(h, depth_m)
-    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h)
+    speed += accel * tau
+    if depth_m is not None and h > depth_m:
+        h, speed = depth_m, 0.0  # on the floor
+    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h, speed)
 
 
 def hertz_impact_time_s(mass_kg, constant, exponent, approach_speed_m_s):
@@ -245,9 +247,8 @@ def exit_burst_delay_s(bearing, gap_s, shaft_hz, deflections, entry_marker='onse
     and is driven back onto it, and the burst of the re-stress builds from there (the
     multi-impulse re-stress of Singh et al. 2014). The delay is taken as one impact time of
     the element on the corner (:func:`hertz_impact_time_s`, outer contact constant) at the
-    normal approach speed of its rolling onto the corner, v x_c / r (x_c = sqrt(2 r h - h^2),
-    h the drop at the strike from :func:`path_correction`; the radial flight speed adds
-    little).
+    normal approach speed on the corner, (v x_c + h' (r - h)) / r (x_c = sqrt(2 r h - h^2),
+    h and the radial flight speed h' at the strike from :func:`path_correction`).
     """
     from bearing_health.contact import contact_stiffness
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
@@ -256,7 +257,7 @@ def exit_burst_delay_s(bearing, gap_s, shaft_hz, deflections, entry_marker='onse
     r = bearing.element_radius_m
     h = min(max(corr.drop_at_strike_m, 0.0), r)
     x_c = math.sqrt(max(2.0 * r * h - h * h, 0.0))
-    speed = omega_c * 0.5 * bearing.pitch_diameter_m * x_c / r
+    speed = (omega_c * 0.5 * bearing.pitch_diameter_m * x_c + corr.radial_speed_m_s * (r - h)) / r
     stiffness = contact_stiffness(bearing)
     return hertz_impact_time_s(bearing.element_mass_kg, stiffness.outer, stiffness.exponent,
                                speed)
