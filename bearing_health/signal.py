@@ -11,6 +11,7 @@ Functions take arrays and a sample rate (hertz) and return arrays; no hidden sta
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 from bearing_health.errors import SignalError
@@ -259,6 +260,14 @@ def squared_envelope(x, fs_hz, band_hz=None):
     return np.abs(analytic_band(x, fs_hz, band_hz)) ** 2
 
 
+@functools.lru_cache(maxsize=8)
+def hann_window(n):
+    """Return the Hann window of ``n`` samples (cached, read-only: windows repeat per window)."""
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w
+
+
 def envelope_spectrum(envelope, fs_hz, max_hz=None, window=True):
     """
     Amplitude spectrum of a (squared) envelope with its mean removed.
@@ -268,7 +277,7 @@ def envelope_spectrum(envelope, fs_hz, max_hz=None, window=True):
     e = np.asarray(envelope, dtype=np.float64)
     e = e - e.mean()
     if window:
-        w = np.hanning(e.size)
+        w = hann_window(e.size)
         amp = np.abs(sp_fft.rfft(e * w)) * 2.0 / w.sum()
     else:
         amp = np.abs(sp_fft.rfft(e)) * 2.0 / e.size
@@ -333,7 +342,7 @@ def estimate_shaft_hz(x, fs_hz, nominal_hz=None, search_fraction=0.05, n_harmoni
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.size
-    w = np.hanning(n)
+    w = hann_window(n)
     amp = np.abs(sp_fft.rfft((x - x.mean()) * w))
     df = fs_hz / n
     if nominal_hz:

@@ -23,6 +23,7 @@ features timing cannot give; see :func:`aliasing_decision`.
 """
 
 from dataclasses import dataclass, field
+import functools
 import math
 
 from bearing_health.bearing import cage_speed_rad_s
@@ -165,6 +166,12 @@ def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, exponent, t
         t += step
 
 
+@functools.lru_cache(maxsize=64)
+def _full_release(bearing, omega_c, deflections, ring_drop_m, ring_omega, exponent):
+    """:func:`_release` to the release itself (cached: one operating point asks repeatedly)."""
+    return _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, exponent, math.inf)
+
+
 def _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg):
     """Inner-ring extra drop along the element (m), its mode (rad/s) and the load exponent."""
     drop = max(deflections.inner_ring_extra_drop_m * math.cos(defect_centre_angle_rad), 0.0)
@@ -179,7 +186,7 @@ def release_time_s(bearing, shaft_hz, deflections, defect_centre_angle_rad=0.0,
     """Time (s) from the de-stress onset to the element's release from the entry corner."""
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
-    return _release(bearing, omega_c, deflections, *ring, math.inf)[0]
+    return _full_release(bearing, omega_c, deflections, *ring)[0]
 
 
 def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker='completion',
@@ -205,11 +212,13 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
     gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
     if entry_marker == 'completion':
-        phi_marker = omega_c * _release(bearing, omega_c, deflections, *ring, math.inf)[0]
+        phi_marker = omega_c * _full_release(bearing, omega_c, deflections, *ring)[0]
     else:
         phi_marker = 0.0
     t_strike = (gap_angle + phi_marker) / omega_c
-    t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_strike)
+    t_rel, h, speed, released = _full_release(bearing, omega_c, deflections, *ring)
+    if t_rel > t_strike:  # struck while still pinched on the entry corner
+        t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_strike)
     tau = max(t_strike - t_rel, 0.0) if released else 0.0
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
