@@ -938,6 +938,10 @@ def _range_vote(reading, log_ratios, sd, options):
 
     d_short, d_long = distance(short_range), distance(long_range)
     lean = 1.0 if d_short < d_long else -1.0
+    if d_short == d_long:
+        # Inside both ranges (closely spaced predictions overlap once compressed): the lean
+        # is towards the nearer prediction.
+        lean = 1.0 if abs(reading - lr_s) < abs(reading - lr_l) else -1.0
     if sd > lr_s - lr_l:
         # Not resolved: the reading scatters by more than the predictions' separation.
         return None, lean, (f'the reading scatters (log sd {sd:.3f}) by more than the '
@@ -971,8 +975,9 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
 
     ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
     fixed-mode fit's (log ratio, sd) or None. Either may decide; if the two lean to opposite
-    sides nothing is decided; when both decide the clearer one gives the score (they are two reads
-    of one quantity, not independent evidence). ``need_support``: a decision also needs a
+    sides nothing is decided; when both decide the clearer one gives the score (they are two
+    reads of one quantity, not independent evidence); the fixed-mode fit alone does not decide
+    from between the two predictions. ``need_support``: a decision also needs a
     clear lean of the linear-prediction reading (its windows were too short to decide).
     """
     votes = []
@@ -980,8 +985,14 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
         votes.append(('linear prediction', lp_vote, lp_note))
     if free is not None:
         # Its scatter: as measured over the blocks of passes, at least the scan's resolution.
-        vote = _range_vote(free[0], log_ratios, max(0.5 * SHORT_FIT_TOLERANCE, free[1]),
-                           options)
+        sd = max(0.5 * SHORT_FIT_TOLERANCE, free[1])
+        vote = _range_vote(free[0], log_ratios, sd, options)
+        if lp_vote is None and log_ratios[1] < free[0] < log_ratios[0]:
+            # Alone, it must read at least the longer prediction's full shift (or at most the
+            # shorter's): between the two, only the one-sided compression bound would exclude
+            # the shorter spall, and the fixed-mode fit (fixed anchor frequency and damping, no
+            # offset) can read more shift than the bearing gives; no second reading to check.
+            vote = (None, 0.0, 'between the two predictions, with no second reading')
         note = f'{short_note}: {vote[2]}' if vote[2] else short_note
         votes.append(('fixed-mode fit', vote, note))
     elif short_note:

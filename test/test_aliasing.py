@@ -2,8 +2,9 @@
 
 import math
 
-from bearing_health.aliasing import (_range_vote, AliasingDecision, AliasingOptions,
-                                     decide_aliasing, predicted_frequency_ratios)
+from bearing_health.aliasing import (_combine_readings, _range_vote, AliasingDecision,
+                                     AliasingOptions, decide_aliasing,
+                                     predicted_frequency_ratios)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics import simulate, SimulationParams
@@ -246,12 +247,30 @@ def test_compression_model_is_one_sided():
     # one is also a compressed longer one, so it decides nothing; one at the longer decides.
     close = (math.log(0.857), math.log(0.816))
     assert _range_vote(close[0], close, sd, opt)[0] is None
+    # ... and leans to the nearer prediction (both ranges hold it).
+    assert _range_vote(close[0], close, sd, opt)[1] > 0.0
     assert _range_vote(1.1 * close[1], close, sd, opt)[0] < 0.0
     # A reading that scatters by more than the whole separation resolves neither, wherever
     # it falls (it may still lean).
     wide = 1.2 * (close[0] - close[1])
     assert _range_vote(1.1 * close[1], close, wide, opt)[0] is None
     assert _range_vote(1.1 * close[1], close, wide, opt)[1] < 0.0
+
+
+def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
+    # With no linear-prediction reading, the fixed-mode fit decides "longer" only from at
+    # least the longer prediction's shift: between the predictions only the compression
+    # bound would exclude the shorter spall (nu209-like close predictions).
+    opt = AliasingOptions()
+    close = (math.log(0.857), math.log(0.817))
+    between = (math.log(0.830), 0.002)
+    beyond = (math.log(0.805), 0.002)
+    assert _combine_readings(None, between, 'fit', '', close, opt)[0] is None
+    assert _combine_readings(None, beyond, 'fit', '', close, opt)[0] < 0.0
+    # A linear-prediction reading that leans the other way blocks the fit's decision.
+    lp_short = _range_vote(math.log(0.852), close, 0.022, opt)
+    assert lp_short[1] > 0.0
+    assert _combine_readings(lp_short, between, 'fit', '', close, opt)[0] is None
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
