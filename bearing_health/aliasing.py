@@ -927,6 +927,9 @@ def _range_vote(reading, log_ratios, sd, options):
     ``sd`` of one hypothesis's range and at least one ``sd`` clear of the other's (whose edge
     is already its most compressed case); ``score`` (> 0: short;
     None: undetermined) grows with that clearance, ``lean`` is the side the reading is on.
+    A reading with less shift than the shorter hypothesis's most compressed case decides
+    nothing: the structure then compresses more than assumed, and a longer spall compressed
+    further by it reads the same (a compliant pedestal gave a longer spall c = 0.4).
     """
     lr_s, lr_l = log_ratios
     c_lo, c_hi = options.compression_range
@@ -946,7 +949,7 @@ def _range_vote(reading, log_ratios, sd, options):
         # Not resolved: the reading scatters by more than the predictions' separation.
         return None, lean, (f'the reading scatters (log sd {sd:.3f}) by more than the '
                             f'separation of the predictions')
-    if reading > short_range[1] + sd:
+    if reading > short_range[1]:
         return None, lean, 'less shift than the shorter hypothesis allows'
     if reading < long_range[0]:
         # Leans long (Rayleigh excludes the shorter one even more) but decides nothing.
