@@ -1023,17 +1023,32 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
 
 def _rest_burst(env, fs_hz, rows, guard_s, threshold):
     """
-    Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window.
+    Peak-to-floor ratio of the event-synchronous impact envelope in the rest window.
 
-    ``env`` is the squared envelope of the impact band. Returns ``(ratio, threshold_used)``
-    or None when the window is too short.
+    ``env`` is the squared envelope of the impact band. In a longer spall the element in the
+    spall during the rest entered at the start of the gap, and its floor landing and bounces
+    (the simulator's element forces: 10-200 N contacts every 15-20 deg of cage angle) keep
+    time with that entry, while the rest window opens at the other element's exit: the
+    average is formed aligned on each, and the stronger reading (ratio / threshold) is kept.
+    Returns ``(ratio, threshold_used)`` or None when the window is too short.
     """
-    rest = rows[:, 2] - rows[:, 1]
-    length = float(np.median(rest))
-    n = int(length * fs_hz)
-    if n < 16:
+    best = None
+    for column in (1, 0):
+        got = _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column)
+        if got is not None and (best is None or got[0] / got[1] > best[0] / best[1]):
+            best = got
+    return best
+
+
+def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column):
+    """Return ``(ratio, threshold)`` of the rest-window average aligned on ``rows[:, column]``."""
+    ref = rows[:, column]
+    # The rest window, exit to next entry, in samples from the alignment event.
+    offset = int(round(float(np.median(rows[:, 1] - ref)) * fs_hz))
+    n = int(float(np.median(rows[:, 2] - ref)) * fs_hz)
+    if n - offset < 16:
         return None
-    idx = np.rint(rows[:, 1] * fs_hz).astype(int)
+    idx = np.rint(ref * fs_hz).astype(int)
     idx = idx[(idx >= 0) & (idx + n < env.size)]
     if idx.size < 3:
         return None
@@ -1042,8 +1057,10 @@ def _rest_burst(env, fs_hz, rows, guard_s, threshold):
     avg = np.convolve(avg, np.ones(smooth) / smooth, mode='same')
     # Skip the exit burst (the strike and its rebounds) past its peak, and keep clear of the
     # next entry (slip of the next element).
-    start = int(np.argmax(avg[:max(2, n // 3)])) + smooth + int(guard_s * fs_hz)
-    stop = n - int(guard_s * fs_hz) - int(0.1 * n) - smooth
+    length = n - offset
+    start = (offset + int(np.argmax(avg[offset:offset + max(2, length // 3)])) + smooth
+             + int(guard_s * fs_hz))
+    stop = n - int(guard_s * fs_hz) - int(0.1 * length) - smooth
     if stop - start < 8:
         return None
     window = avg[start:stop]
