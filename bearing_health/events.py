@@ -303,14 +303,15 @@ def _exit_onset(energy, onset, stop, level, base, n, fs_hz, band_hz, opt):
     return onset
 
 
-def _past_release(exit_i, burst_i, entry_i, timing, release_n):
+def _past_release(exit_i, burst_i, entry_i, timing, release_n, kernel):
     """
     Exit onset past the release transient, when the burst starts with it.
 
     The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
     model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
     onset read at the low threshold of a clean record takes for the first exit contact. An
-    arrival that starts there and is weaker than the burst that follows it is skipped.
+    arrival that starts there and is weaker than the burst that follows it is skipped (and
+    the burst's sidelobes after it, :func:`_past_sidelobes`).
     """
     energy, stop, level = timing[0], timing[1], timing[2]
     parts = _arrivals(energy, burst_i, stop, level)
@@ -319,20 +320,27 @@ def _past_release(exit_i, burst_i, entry_i, timing, release_n):
         return exit_i
     if parts[0][1] >= max(part[1] for part in parts[1:]):
         return exit_i
-    onset, _, onset_level = parts[1]
-    return _exit_onset(energy, onset, stop, onset_level, *timing[3:])
+    onset, onset_level = _past_sidelobes(energy, parts[1][0], stop, level, kernel)
+    return _exit_onset(energy, onset, stop, max(onset_level, parts[1][2]), *timing[3:])
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
-    """Return the samples from where the band kernel's squared envelope reaches a fraction."""
+    """
+    Return the samples from where the band kernel's squared envelope reaches a fraction.
+
+    Read on the main lobe: below its first null the lead is the null's (sidelobes ahead of a
+    burst are no part of its onset, :func:`_past_sidelobes`).
+    """
     size = min(n, 1 << 12)
     kernel = _band_kernel(size, fs_hz, band_hz)
     peak = size // 2
     level = float(np.clip(fraction, 1e-6, 1.0))
     i = peak
-    while i > 0 and kernel[i - 1] >= level:
+    while i > 0 and kernel[i - 1] >= level and kernel[i - 1] <= kernel[i]:
         i -= 1
-    return float(peak - _crossing(kernel, i, level)) if i > 0 else 0.0
+    if i == 0 or kernel[i - 1] >= level:
+        return float(peak - i)
+    return float(peak - _crossing(kernel, i, level))
 
 
 def _band_kernel(size, fs_hz, band_hz, taper=0.25):
@@ -711,8 +719,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                              opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     burst_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
-    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi,
-                                           _band_kernel(min(n, 1 << 12), fs_hz, timing_band))
+    timing_kernel = _band_kernel(min(n, 1 << 12), fs_hz, timing_band)
+    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi, timing_kernel)
     timing = (ens_hi, i_peak, level_hi, base_hi, n, fs_hz, timing_band, opt)
     exit_i = _exit_onset(ens_hi, burst_i, i_peak, burst_level, *timing[3:])
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
@@ -753,7 +761,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
-        exit_i = _past_release(exit_i, burst_i, entry_i, timing, opt.release_s * fs_hz)
+        exit_i = _past_release(exit_i, burst_i, entry_i, timing, opt.release_s * fs_hz,
+                               timing_kernel)
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:

@@ -122,3 +122,52 @@ def test_coherent_entry_finds_a_shallow_long_de_stress_before_its_swing():
     assert ev.coherent_entry(*args) == pytest.approx(400.0, abs=0.25 * pivot_n)
     # Without the check, the swing would be taken for the entry.
     assert ev.coherent_entry(*args, broad_check=False) > 400.0 + 0.8 * pivot_n
+
+
+def test_arrivals_split_at_valleys_under_the_level_or_half_the_peak():
+    energy = np.array([0, 5, 9, 5, 0.5, 0, 20, 60, 45, 58, 100, 40, 39, 100.0])
+    parts = ev._arrivals(energy, 0.5, energy.size - 1, level=1.0)
+    # 9 then a dip under the level; 60 -> 45 (above half) stays one arrival; 100 -> 40 splits.
+    assert [round(p[1]) for p in parts] == [9, 100, 100]
+    assert parts[1][0] == pytest.approx(5.05)  # rises through the level between 5 and 6
+    assert parts[2][2] == pytest.approx(39.0)  # after a valley: through the valley's own level
+
+
+def _kernel_burst(peaks, size=256):
+    """Squared envelope of impulses (index, power) through the 6.4-25.6 kHz timing band."""
+    kernel = ev._band_kernel(1 << 12, FS, (6400.0, 25600.0))
+    mid = kernel.size // 2
+    i = np.arange(size)
+    out = np.full(size, 1e-6)
+    for at, power in peaks:
+        out += power * kernel[np.clip(mid + i - at, 0, kernel.size - 1)]
+    return out, kernel
+
+
+def test_a_kernel_sidelobe_is_no_onset_but_a_first_touch_is():
+    energy, kernel = _kernel_burst([(120, 100.0)])
+    level = 0.01 * 100.0
+    onset = ev._burst_onset(energy, 0, 120, level, 10)
+    assert onset < 115  # the sidelobe (3 % five samples early) crosses the level
+    start, _ = ev._past_sidelobes(energy, onset, 120, level, kernel)
+    assert 115.5 < start < 117  # the main lobe's own crossing
+    # A real first touch, 20 % of the burst six samples earlier, is kept.
+    energy, kernel = _kernel_burst([(114, 20.0), (120, 100.0)])
+    onset = ev._burst_onset(energy, 0, 120, level, 10)
+    start, _ = ev._past_sidelobes(energy, onset, 120, level, kernel)
+    assert 110 < start < 114
+
+
+def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
+    energy, kernel = _kernel_burst([(100, 5.0), (110, 100.0)], size=160)
+    level, base = 0.5, 1e-6
+    timing = (energy, 110, level, base, 4096, FS, (6400.0, 25600.0), ev.EventOptions())
+    burst = ev._burst_onset(energy, 0, 110, level, 20)
+    exit_i = ev._exit_onset(energy, burst, 110, level, base, 4096, FS, (6400.0, 25600.0),
+                            ev.EventOptions())
+    assert exit_i == pytest.approx(100.0, abs=1.0)
+    # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
+    moved = ev._past_release(exit_i, burst, 90.0, timing, 10.0, kernel)
+    assert moved == pytest.approx(110.0, abs=1.0)
+    # Released much later by the model: the early arrival is the exit contact, kept.
+    assert ev._past_release(exit_i, burst, 90.0, timing, 30.0, kernel) == exit_i
