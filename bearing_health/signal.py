@@ -146,21 +146,25 @@ class Kurtogram:
         return (self.centre_hz - 0.5 * self.bandwidth_hz, self.centre_hz + 0.5 * self.bandwidth_hz)
 
 
-def _band_kurtosis(spectrum, lo_bin, hi_bin):
-    band = spectrum[lo_bin:hi_bin]
-    if band.size < 8:
-        return -np.inf
-    # Trimmed to a fast FFT length (a third-octave band's bin count can have large prime
-    # factors): a few edge bins less, no interpolation of the envelope.
-    size = band.size
+def _band_kurtoses(spectrum, bins):
+    """
+    Kurtosis of the complex envelope of each band ``(lo_bin, hi_bin)`` of one tree level.
+
+    The bands of a level have (almost) the same width: each is trimmed to one fast FFT length
+    (a third-octave band's bin count can have large prime factors; a few edge bins less, no
+    interpolation of the envelope), so that one batched inverse FFT serves them all.
+    """
+    size = min(hi - lo for lo, hi in bins)
+    if size < 8:
+        return np.full(len(bins), -np.inf)
     while sp_fft.next_fast_len(size) != size:
         size -= 1
-    c = sp_fft.ifft(band[:size])
-    p = np.abs(c) ** 2
-    m2 = p.mean()
-    if m2 <= 0:
-        return -np.inf
-    return float((p * p).mean() / (m2 * m2) - 2.0)
+    rows = np.stack([spectrum[lo:lo + size] for lo, _ in bins])
+    p = np.abs(sp_fft.ifft(rows, axis=1)) ** 2
+    m2 = p.mean(axis=1)
+    m4 = (p * p).mean(axis=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(m2 > 0, m4 / (m2 * m2) - 2.0, -np.inf)
 
 
 def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None):
@@ -194,15 +198,15 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
             if width / hz_per_bin < 16:
                 continue
             values = np.full(divisions, -np.inf)
-            for k in range(divisions):
-                lo, hi = k * width, (k + 1) * width
-                if hi <= min_hz or lo >= max_hz:
-                    continue
-                lo_bin = int(round(lo / hz_per_bin))
-                hi_bin = int(round(hi / hz_per_bin))
-                values[k] = _band_kurtosis(spectrum, lo_bin, hi_bin)
+            inside = [k for k in range(divisions)
+                      if (k + 1) * width > min_hz and k * width < max_hz]
+            if inside:
+                values[inside] = _band_kurtoses(spectrum, [
+                    (int(round(k * width / hz_per_bin)), int(round((k + 1) * width / hz_per_bin)))
+                    for k in inside])
+            for k in inside:
                 if values[k] > best[0]:
-                    best = (values[k], 0.5 * (lo + hi), width)
+                    best = (values[k], (k + 0.5) * width, width)
             levels.append(label)
             results.append(values)
     return Kurtogram(tuple(levels), tuple(results), float(best[1]), float(best[2]),
