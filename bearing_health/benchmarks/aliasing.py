@@ -12,7 +12,7 @@ random with a fixed seed. Prints the decision accuracy (correct over all cases, 
 counting as not correct), the coverage, the wrong decisions, which feature decided, and the
 separation of each feature: the shaft-mode frequency ratio per class read by linear
 prediction and by the fixed-mode fit against its predictions (mean, spread, d'), and how
-often the rest-window burst fires; and the time per decision.
+often the rest-window burst fires; and the time per decision (wall and CPU, one thread).
 """
 
 import itertools
@@ -162,10 +162,10 @@ def _decide(bearing, rec, rpm, load_n, events):
     gap = _gap_rad(bearing, rpm, rec.truth)
     kwargs = ({'exit_times_s': rec.truth['exit_times_s'],
                'entry_times_s': rec.truth['entry_times_s']} if events else {})
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     decision = decide_aliasing(rec.signal, rec.fs_hz, bearing, rpm / 60.0, load_n, gap,
                                **kwargs)
-    return decision, time.perf_counter() - started
+    return decision, (time.perf_counter() - started, time.process_time() - cpu)
 
 
 def run(args):
@@ -216,6 +216,10 @@ def run(args):
     for name in sorted({n for n, _ in by_bearing}):
         print(f'  feature separation, {name} (event times given):')
         _separation(by_bearing[(name, 'events')])
-    print(f'decision time: {1e3 * float(np.mean(times)):.1f} ms per call (mean), '
-          f'{1e3 * float(np.median(times)):.1f} ms (median), {len(times)} calls')
+    # The first call loads the compiled kernels; wall time also counts what else runs on
+    # the machine, CPU time of this process does not.
+    wall, cpu = np.array(times[1:]).T
+    print(f'decision time: {1e3 * float(np.mean(wall)):.1f} ms per call (mean wall), '
+          f'{1e3 * float(np.median(wall)):.1f} ms (median); CPU {1e3 * float(np.mean(cpu)):.1f} '
+          f'ms (mean), {1e3 * float(np.median(cpu)):.1f} ms (median); {len(times)} calls')
     return 0
