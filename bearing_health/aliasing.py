@@ -86,6 +86,7 @@ FIT_BAND_FRACTION = 0.6  # highest fixed-mode frequency / top of the mode band
 SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spurious mode
 SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
+BETWEEN = 'between the two hypotheses'
 
 
 @dataclass(frozen=True)
@@ -956,7 +957,7 @@ def _range_vote(reading, log_ratios, sd, options):
         return None, -1.0, 'more shift than either hypothesis allows (a spurious mode?)'
     clearance = d_long if lean > 0 else d_short
     if min(d_short, d_long) > sd or clearance < sd:
-        return None, lean, 'between the two hypotheses'
+        return None, lean, BETWEEN
     return lean * min(3.0, 0.6 + clearance / sd), lean, ''
 
 
@@ -971,6 +972,29 @@ def _clear_lean(reading, log_ratios, sd, options):
     return 1.0 if d_short < d_long else -1.0
 
 
+def _fixed_fit_vote(free, lp_vote, log_ratios, options):
+    """
+    Return the :func:`_range_vote` of the fixed-mode fit's ``(log ratio, sd)`` reading.
+
+    Its scatter is the one measured over the blocks of passes, at least the scan's
+    resolution. Between the two predictions only the one-sided compression bound (no more
+    shift than the shorter spall gives) would exclude the shorter spall, and the fixed-mode
+    fit (fixed anchor frequency and damping, no offset) can read more shift than the bearing
+    gives: there it decides nothing when no linear-prediction reading checks it, nor when
+    that reading lies between closely spaced predictions (the compressed longer range
+    reaching into the shorter's, the nu209).
+    """
+    sd = max(0.5 * SHORT_FIT_TOLERANCE, free[1])
+    vote = _range_vote(free[0], log_ratios, sd, options)
+    c_lo, c_hi = options.compression_range
+    overlap = c_lo * log_ratios[1] > c_hi * log_ratios[0]
+    lp_between = overlap and lp_vote is not None and lp_vote[0] is None and \
+        lp_vote[2] == BETWEEN
+    if (lp_vote is None or lp_between) and log_ratios[1] < free[0] < log_ratios[0]:
+        return None, 0.0, 'between the two predictions, unchecked by linear prediction'
+    return vote
+
+
 def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
                       need_support=False):
     """
@@ -979,23 +1003,16 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
     fixed-mode fit's (log ratio, sd) or None. Either may decide; if the two lean to opposite
     sides nothing is decided; when both decide the clearer one gives the score (they are two
-    reads of one quantity, not independent evidence); the fixed-mode fit alone does not decide
-    from between the two predictions. ``need_support``: a decision also needs a
-    clear lean of the linear-prediction reading (its windows were too short to decide).
+    reads of one quantity, not independent evidence); the fixed-mode fit does not decide from
+    between the two predictions unchecked (:func:`_fixed_fit_vote`). ``need_support``: a
+    decision also needs a clear lean of the linear-prediction reading (its windows were too
+    short to decide).
     """
     votes = []
     if lp_vote is not None:
         votes.append(('linear prediction', lp_vote, lp_note))
     if free is not None:
-        # Its scatter: as measured over the blocks of passes, at least the scan's resolution.
-        sd = max(0.5 * SHORT_FIT_TOLERANCE, free[1])
-        vote = _range_vote(free[0], log_ratios, sd, options)
-        if lp_vote is None and log_ratios[1] < free[0] < log_ratios[0]:
-            # Alone, it must read at least the longer prediction's full shift (or at most the
-            # shorter's): between the two, only the one-sided compression bound would exclude
-            # the shorter spall, and the fixed-mode fit (fixed anchor frequency and damping, no
-            # offset) can read more shift than the bearing gives; no second reading to check.
-            vote = (None, 0.0, 'between the two predictions, with no second reading')
+        vote = _fixed_fit_vote(free, lp_vote, log_ratios, options)
         note = f'{short_note}: {vote[2]}' if vote[2] else short_note
         votes.append(('fixed-mode fit', vote, note))
     elif short_note:

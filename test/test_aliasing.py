@@ -271,6 +271,11 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     lp_short = _range_vote(math.log(0.852), close, 0.022, opt)
     assert lp_short[1] > 0.0
     assert _combine_readings(lp_short, between, 'fit', '', close, opt)[0] is None
+    # So does one between such close predictions that leans the same way: it checks nothing.
+    lp_between = _range_vote(math.log(0.840), close, 0.043, opt)
+    assert lp_between[0] is None and lp_between[1] < 0.0
+    assert _combine_readings(lp_between, between, 'fit', '', close, opt)[0] is None
+    assert _combine_readings(lp_between, beyond, 'fit', '', close, opt)[0] < 0.0
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
