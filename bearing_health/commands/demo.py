@@ -29,8 +29,8 @@ def add_arguments(parser):
     parser.add_argument('--duration-s', type=number(1, 3600), default=10.0,
                         help='how long to listen to /diagnostics, seconds')
     parser.add_argument('--startup-timeout-s', type=number(1, 3600), default=180.0,
-                        help='longest wait for the first data (a first run compiles the '
-                             'simulator with numba), seconds')
+                        help='longest wait for the first estimate (a first run compiles the '
+                             'simulator and the estimator with numba), seconds')
     parser.add_argument('--rpm', type=number(60, 30000), default=1800.0,
                         help='shaft speed, rpm')
     parser.add_argument('--load-n', type=number(1, 1e6), default=2000.0,
@@ -95,8 +95,8 @@ def run(args):
     domain = os.environ.get('ROS_DOMAIN_ID', '0')
     print(f'bearing-health demo: simulated SKF 6205 at {args.rpm:g} rpm, {args.load_n:g} N, '
           f'{args.defect_mm:g} mm outer-race spall -> defect_estimator -> /diagnostics '
-          f'(ROS_DOMAIN_ID {domain}, {config.name}); listening {args.duration_s:g} s once '
-          'data flow', flush=True)
+          f'(ROS_DOMAIN_ID {domain}, {config.name}); listening {args.duration_s:g} s from the '
+          'first estimate', flush=True)
     source = node_command('vibration_source', config, [
         ('shaft_rpm', float(args.rpm)), ('radial_load_n', float(args.load_n)),
         ('defect_length_mm', float(args.defect_mm))])
@@ -109,7 +109,8 @@ def run(args):
 
     def show(status, now):
         received.append(status)
-        if not flowing and 'data_age_s' in status.as_dict():
+        # Count from the first estimate: a first run on a new machine compiles for a while.
+        if not flowing and 'estimate_age_s' in status.as_dict():
             flowing.append(now)
         print(f'{now - started:5.1f} s  {status.one_line()}', flush=True)
 
@@ -122,7 +123,7 @@ def run(args):
             if flowing and now - flowing[0] >= args.duration_s:
                 break
             if not flowing and now - started >= args.startup_timeout_s:
-                print(f'no vibration data after {args.startup_timeout_s:g} s', flush=True)
+                print(f'no estimate after {args.startup_timeout_s:g} s', flush=True)
                 break
             rclpy.spin_once(listener, timeout_sec=0.1)
             if any(process.poll() is not None for process in processes):
