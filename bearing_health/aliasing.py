@@ -849,7 +849,10 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
 def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, dampings,
                            log_ratios, options, pivot_s, margin_s, evidence):
     """
-    Return ``((free log frequency ratio, its sd) or None, note)`` from the short-window fit.
+    Return ``((free log ratio, its sd, against_bias) or None, note)`` of the short windows.
+
+    ``against_bias``: the reading leans against the fit's bias (short gap windows reading the
+    shorter spall, short rest windows the longer one).
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
     linear-prediction mode. Gates (any failing gives None with the note): at least
@@ -898,13 +901,13 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     free = math.log(found['short_window_ratio_measured'])
     mid = 0.5 * (log_ratios[0] + log_ratios[1])
     cycles = found['short_window_cycles']
+    against_bias = (free > mid) if gap_is_short else (free < mid)
     if cycles < options.min_short_cycles:
         # Under a period the fit, which has no offset term, takes the quasi-static step of the
         # stiffness change (the shaft settling to its new sag, physics.md D5 (i)) for a flatter,
         # lower-frequency mode: the short state's frequency reads low. A reading that leans
         # against that bias (short gap windows reading the shorter spall, short rest windows
         # the longer one) may decide from ``min_short_cycles_against_bias`` periods.
-        against_bias = (free > mid) if gap_is_short else (free < mid)
         if not (against_bias and cycles >= options.min_short_cycles_against_bias):
             return None, f'{text}: under {options.min_short_cycles:g} cycles'
     if found['short_window_explained'] < 0.5:
@@ -915,7 +918,7 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     # The residual comparison and the free best fit must agree on the side.
     if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
         return None, f'{text}: the free fit and the hypothesis residuals disagree'
-    return (free, found['short_window_ratio_log_sd']), text
+    return (free, found['short_window_ratio_log_sd'], against_bias), text
 
 
 def _range_vote(reading, log_ratios, sd, options):
@@ -1001,12 +1004,13 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
 
     ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
-    fixed-mode fit's (log ratio, sd) or None. Either may decide; if the two lean to opposite
-    sides nothing is decided; when both decide the clearer one gives the score (they are two
-    reads of one quantity, not independent evidence); the fixed-mode fit does not decide from
-    between the two predictions unchecked (:func:`_fixed_fit_vote`). ``need_support``: a
-    decision also needs a clear lean of the linear-prediction reading (its windows were too
-    short to decide).
+    fixed-mode fit's (log ratio, sd, against_bias) or None. Either may decide; if the two
+    lean to opposite sides nothing is decided; when both decide the clearer one gives the
+    score (they are two reads of one quantity, not independent evidence); the fixed-mode fit
+    does not decide from between the two predictions unchecked (:func:`_fixed_fit_vote`).
+    ``need_support``: the linear-prediction windows were too short to decide, so a decision
+    also needs its clear lean the same way, unless the fixed-mode reading leans against the
+    bias both share.
     """
     votes = []
     if lp_vote is not None:
@@ -1028,7 +1032,10 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     decided = [v for v in votes if v[1][0] is not None]
     if not decided:
         return None, 'none', note
-    if need_support and not (lp_vote is not None and lp_vote[1] != 0.0):
+    # The too-short linear-prediction windows carry the same quasi-static step: a fixed-mode
+    # reading against that bias needs no lean of it, only none the other way (checked above).
+    against = free is not None and free[2]
+    if need_support and not against and not (lp_vote is not None and lp_vote[1] != 0.0):
         return None, 'none', (f'{note}; the too-short linear-prediction reading does not '
                               f'clearly lean the same way')
     best = max(decided, key=lambda v: abs(v[1][0]))

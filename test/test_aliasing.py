@@ -263,8 +263,8 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # bound would exclude the shorter spall (nu209-like close predictions).
     opt = AliasingOptions()
     close = (math.log(0.857), math.log(0.817))
-    between = (math.log(0.830), 0.002)
-    beyond = (math.log(0.805), 0.002)
+    between = (math.log(0.830), 0.002, False)
+    beyond = (math.log(0.805), 0.002, False)
     assert _combine_readings(None, between, 'fit', '', close, opt)[0] is None
     assert _combine_readings(None, beyond, 'fit', '', close, opt)[0] < 0.0
     # A linear-prediction reading that leans the other way blocks the fit's decision.
@@ -276,6 +276,15 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     assert lp_between[0] is None and lp_between[1] < 0.0
     assert _combine_readings(lp_between, between, 'fit', '', close, opt)[0] is None
     assert _combine_readings(lp_between, beyond, 'fit', '', close, opt)[0] < 0.0
+    # Linear prediction on windows too short to decide, leaning nowhere: the fixed-mode
+    # reading needs that lean unless it reads against the bias the two share.
+    wide = (math.log(0.80), math.log(0.69))
+    no_lean = (None, 0.0, 'too short')
+    short_read = (math.log(0.80), 0.002)
+    for against, decided in ((True, True), (False, False)):
+        score = _combine_readings(no_lean, short_read + (against,), 'fit', '', wide, opt,
+                                  need_support=True)[0]
+        assert (score is not None and score > 0.0) is decided
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
