@@ -328,7 +328,7 @@ def test_grid_away_from_the_boundary():
             continue
         decided += 1
         correct += decision.beyond_one_spacing == (deg > phi_deg)
-    # Coverage floor: readings with less shift than a compressed shorter spall (the roller
-    # on its default structure) decide nothing, so some nu209 cases stay undetermined.
-    assert decided >= 0.75 * len(GRID)
+    # Coverage floor (13 of 16 decided on main): readings with less shift than a compressed
+    # shorter spall (the roller on its default structure) decide nothing.
+    assert decided >= 0.8 * len(GRID)
     assert correct == decided
