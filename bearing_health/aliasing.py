@@ -928,14 +928,17 @@ def _range_vote(reading, log_ratios, sd, options):
     Each hypothesis allows the readings ``c x`` its predicted log ratio, c in
     ``compression_range`` (one-sided, Rayleigh); the longer one also allows more shift, down
     to ``SPURIOUS_FACTOR`` x its prediction. A reading decides only when it lies within one
-    ``sd`` of one hypothesis's range and at least one ``sd`` clear of the other's (whose edge
-    is already its most compressed case); ``score`` (> 0: short;
-    None: undetermined) grows with that clearance, ``lean`` is the side the reading is on.
+    ``sd`` of one hypothesis's range (never past the shorter's least-shift edge) and at least
+    one ``sd`` clear of the other's (whose edge is already its most compressed case), and only
+    when its scatter ``sd`` is under the predictions' separation; ``score`` (> 0: short; None:
+    undetermined) grows with that clearance, ``lean`` is the side the reading is on.
     A reading with less shift than the shorter hypothesis's most compressed case decides
     nothing: the structure then compresses more than assumed, and a longer spall compressed
     further by it reads the same (a compliant pedestal gave a longer spall c = 0.4).
     """
     lr_s, lr_l = log_ratios
+    if not (math.isfinite(reading) and math.isfinite(sd)):
+        return None, 0.0, 'no finite reading or scatter'
     c_lo, c_hi = options.compression_range
     short_range = (c_hi * lr_s, c_lo * lr_s)
     long_range = (SPURIOUS_FACTOR * lr_l, c_lo * lr_l)
@@ -993,7 +996,10 @@ def _fixed_fit_vote(free, lp_vote, log_ratios, options):
     overlap = c_lo * log_ratios[1] > c_hi * log_ratios[0]
     lp_between = overlap and lp_vote is not None and lp_vote[0] is None and \
         lp_vote[2] == BETWEEN
-    if (lp_vote is None or lp_between) and log_ratios[1] < free[0] < log_ratios[0]:
+    # A linear-prediction reading that neither decides nor leans checks nothing either.
+    lp_silent = lp_vote is not None and lp_vote[0] is None and lp_vote[1] == 0.0
+    if (lp_vote is None or lp_silent or lp_between) and \
+            log_ratios[1] < free[0] < log_ratios[0]:
         return None, 0.0, 'between the two predictions, unchecked by linear prediction'
     return vote
 

@@ -285,6 +285,9 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
         score = _combine_readings(no_lean, short_read + (against,), 'fit', '', wide, opt,
                                   need_support=True)[0]
         assert (score is not None and score > 0.0) is decided
+    # Against the bias but between the predictions: unchecked, so it decides nothing.
+    inside = (math.log(0.71), 0.002, True)
+    assert _combine_readings(no_lean, inside, 'fit', '', wide, opt, need_support=True)[0] is None
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
