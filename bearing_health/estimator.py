@@ -52,8 +52,9 @@ class EstimatorOptions:
     drop); None = unknown.
     ``defect_angle_from_load_deg``: assumed spall position from the load-zone centre.
     ``max_analysis_s``: longest stretch analysed (the first part of the recording).
-    ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that pushes
-    the element into the spall (physics.md A3; SR 2008 use about 1 kg).
+    ``shaft_mass_kg``: mass of the shaft and inner ring, for the inner-ring motion that keeps
+    the element pinched on the entry corner and sets its release (physics.md A3; SR 2008 use
+    about 1 kg).
     ``kurtogram_levels``, ``max_ar_order``: depth of the kurtogram and the largest AR order.
     ``decide_aliasing``: run the one-spacing decision (:mod:`bearing_health.aliasing`).
     ``exit_delay``: take the Hertzian impact time of the first corner touch off the gap for
@@ -272,9 +273,11 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     pivot_s = (sizing.corner_angle_rad(bearing, defl.approach_m)
                / cage_speed_rad_s(bearing, shaft_eff))
     try:
-        release_s = sizing.release_time_s(bearing, shaft_eff, defl,
-                                          math.radians(opt.defect_angle_from_load_deg),
-                                          opt.shaft_mass_kg)
+        release_s = None
+        if opt.entry_marker == 'onset':  # the release time counts from the de-stress onset
+            release_s = sizing.release_time_s(bearing, shaft_eff, defl,
+                                              math.radians(opt.defect_angle_from_load_deg),
+                                              opt.shaft_mass_kg)
         events = ev.detect_events(x, fs, 1.0 / bpfo,
                                   ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s,
                                                   release_s=release_s),

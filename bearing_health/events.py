@@ -239,7 +239,8 @@ def _arrivals(energy, onset, stop, level, valley=0.5):
 
     A valley is a local minimum under ``level`` or under ``valley`` times the arrival's peak so
     far. Returns a list of ``(onset_index, peak_value, onset_level)``: an arrival after a
-    valley starts where it rises through the valley's own level (at least ``level``).
+    valley starts where it rises through the valley's own level (at least ``level``). Nothing
+    past ``stop`` is read (in :func:`detect_events` it is the burst's peak).
     """
     out = []
     start, start_level = float(onset), level
@@ -255,14 +256,16 @@ def _arrivals(energy, onset, stop, level, valley=0.5):
         if j >= stop:
             break
         if energy[j] <= level or energy[j] < valley * peak:
+            k = j
+            while k < stop and energy[k + 1] <= max(level, float(energy[j])):
+                k += 1
+            if k >= stop:
+                break  # no rise after the valley before stop: one arrival
             out.append((start, peak, start_level))
             start_level = max(level, float(energy[j]))
-            k = j
-            while k < stop and energy[k + 1] <= start_level:
-                k += 1
             start, peak, i = _crossing(energy, k + 1, start_level), float(energy[k + 1]), k + 1
         else:
-            i = j
+            i = max(j, i + 1)  # (a NaN sample neither climbs nor falls: step over it)
     out.append((start, max(peak, float(energy[stop])), start_level))
     return out
 

@@ -111,7 +111,14 @@ def corner_offset_m(bearing, angle_rad):
 
 @dataclass(frozen=True)
 class PathCorrection:
-    """The pieces of the corrected size (radians and metres)."""
+    """
+    The pieces of the corrected size.
+
+    ``entry_pivot_rad``: the entry marker's angle from the de-stress onset (the release angle
+    for a 'completion' marker, 0 for 'onset'); ``exit_shortfall_rad``: the angle between the
+    strike and the exit edge; ``flight_m``: the free flight's path; ``drop_at_strike_m`` and
+    ``radial_speed_m_s``: the centre's drop and outward speed at the strike.
+    """
 
     entry_pivot_rad: float
     exit_shortfall_rad: float
@@ -144,17 +151,21 @@ def _release(bearing, omega_c, deflections, ring_drop_m, ring_omega, exponent, t
     """
     h_en = deflections.approach_m
     s = deflections.inner_share
-    t_pivot = corner_angle_rad(bearing, h_en) / omega_c
+    if not math.isfinite(h_en) or h_en >= 0.5 * bearing.element_radius_m:
+        raise ParameterError('approach_m', h_en,
+                             'a finite approach under half the element radius, metres')
     if h_en <= 0.0:
         return 0.0, 0.0, 0.0, True
-    steps = 64 if ring_omega <= 0.0 else int(min(4000, max(64, 8.0 * ring_omega * t_pivot)))
-    dt = 1.5 * t_pivot / steps
+    t_pivot = corner_angle_rad(bearing, h_en) / omega_c
+    # Steps well inside the semi-implicit Euler limit w dt < 2 of the ring's mode.
+    dt = 1.5 * t_pivot / 64 if ring_omega <= 0.0 else min(1.5 * t_pivot / 64, 0.1875 / ring_omega)
     t, y, dy = 0.0, 0.0, 0.0
     while True:
         h_c = corner_offset_m(bearing, omega_c * t)
         overlap = h_en + y - h_c
-        if overlap <= 0.0 or t >= t_end_s:
-            released = overlap <= 0.0
+        # (A ring still falling after 20 pivots has no release to wait for: stop there.)
+        if overlap <= 0.0 or t >= t_end_s or t > 20.0 * t_pivot:
+            released = overlap <= 0.0 or t > 20.0 * t_pivot
             h_e = h_c if released else s * h_c + (1.0 - s) * (h_en + y)
             speed = s * _corner_rate(bearing, omega_c, h_c) + (1.0 - s) * dy
             return t, h_e, speed, released
@@ -184,6 +195,7 @@ def _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg):
 def release_time_s(bearing, shaft_hz, deflections, defect_centre_angle_rad=0.0,
                    shaft_mass_kg=1.0):
     """Time (s) from the de-stress onset to the element's release from the entry corner."""
+    shaft_mass_kg = require_range('shaft_mass_kg', shaft_mass_kg, 0.0, 1e5, low_inclusive=False)
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
     ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
     return _full_release(bearing, omega_c, deflections, *ring)[0]
@@ -211,12 +223,9 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     v = omega_c * rho
     ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
     gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
-    if entry_marker == 'completion':
-        phi_marker = omega_c * _full_release(bearing, omega_c, deflections, *ring)[0]
-    else:
-        phi_marker = 0.0
-    t_strike = (gap_angle + phi_marker) / omega_c
     t_rel, h, speed, released = _full_release(bearing, omega_c, deflections, *ring)
+    phi_marker = omega_c * t_rel if entry_marker == 'completion' else 0.0
+    t_strike = (gap_angle + phi_marker) / omega_c
     if t_rel > t_strike:  # struck while still pinched on the entry corner
         t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_strike)
     tau = max(t_strike - t_rel, 0.0) if released else 0.0

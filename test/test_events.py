@@ -171,3 +171,11 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     assert moved == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
     assert ev._past_release(exit_i, burst, 90.0, timing, 30.0, kernel) == exit_i
+
+
+def test_arrivals_stop_at_stop_and_step_over_nan():
+    # A valley with no rise before stop (the last index) is one arrival, read to stop only.
+    parts = ev._arrivals(np.array([0, 5, 9, 5, 0.5, 0, 0.6, 0.3]), 0.5, 7, level=1.0)
+    assert parts == [(0.5, 9.0, 1.0)]
+    parts = ev._arrivals(np.array([0, 5, np.nan, 5, 0.5, 0, 20, 30.0]), 0.5, 7, level=1.0)
+    assert len(parts) == 2 and parts[1][1] == 30.0

@@ -4,6 +4,7 @@ import math
 
 from bearing_health import sizing
 from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+from bearing_health.errors import ParameterError
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -160,3 +161,20 @@ def test_path_model_predicts_the_simulated_strike(bearing, length_mm, rpm, load_
     corr = sizing.path_correction(bearing, omega_c * gap_s, shaft_hz,
                                   sizing.operating_deflections(bearing, load_n), 'onset')
     assert corr.exit_shortfall_rad == pytest.approx(shortfall, rel=0.06)
+
+
+def test_release_rejects_an_approach_the_corner_cannot_release(bearing):
+    for approach in (float('nan'), 0.6 * bearing.element_radius_m):
+        bad = sizing.OperatingDeflections(approach, 10e-6, 800.0, 1e8)
+        with pytest.raises(ParameterError, match='approach_m'):
+            sizing.path_correction(bearing, 0.01, 30.0, bad, 'onset')
+    with pytest.raises(ParameterError, match='shaft_mass_kg'):
+        sizing.release_time_s(bearing, 30.0, sizing.operating_deflections(bearing, 1e3), 0.0,
+                              0.0)
+
+
+def test_release_time_is_stable_for_a_light_shaft(bearing):
+    # The ring's mode is stepped inside the integrator's stability limit at any mass.
+    defl = sizing.operating_deflections(bearing, 5000.0)
+    times = [sizing.release_time_s(bearing, 1.0, defl, shaft_mass_kg=m) for m in (1e-3, 5e-4)]
+    assert times[1] == pytest.approx(times[0], rel=0.2)
