@@ -19,9 +19,9 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    unknown shaft mass and housing).
 2. **An event while nothing should be in the spall** (physics.md D5, floor contact). In the
    rest window of a short spall no element is over it, so the impact-band envelope, averaged
-   synchronously on the exits, must be flat there; in a long spall the element that entered
-   in the gap is still inside it and may land on the floor or strike roughness, which shows
-   as a synchronous burst in the rest window. The feature is the largest rise of that average
+   synchronously on the exits (and on the entries), must be flat there; in a long spall the
+   element that entered in the gap is still inside it and may land on the floor or strike
+   roughness, which shows as a synchronous burst in the rest window. The feature is the largest rise of that average
    over its running minimum in the rest window (a ratio within one band: transfer-function
    free; the exit's ring-down only decays). It is one-sided: its presence says "beyond", its
    absence says nothing.
@@ -141,8 +141,9 @@ class AliasingOptions:
     impact_band_hz : (float, float) or None
         Band of the impact envelope; None: the upper part of the spectrum (fs/8 .. 0.45 fs).
     burst_threshold : float
-        Peak-to-floor ratio of the exit-synchronous impact envelope in the rest window above
-        which a burst counts as an event with no element in a short spall.
+        Peak-to-floor ratio of the exit- or entry-synchronous impact envelope in the rest window
+        above which a burst counts as an event with no element in a short spall (the stronger
+        of the two alignments is read, which raises the false-alarm rate a little).
     min_confidence : float
         Below this the decision is ``None``.
 
@@ -316,7 +317,8 @@ def _impact_envelope(x, fs_hz, band_hz):
     Return the squared envelope of the impact band (Randall, "Modern envelope analysis").
 
     The record is zero-padded to a fast FFT length (a record's sample count can have large
-    prime factors); the band-pass kernel reaches a few samples, so only the last ones differ.
+    prime factors); the band-pass kernel reaches a few samples, so only samples near the
+    record's two ends differ from the circular result.
     """
     n_fft = sp_fft.next_fast_len(x.size, real=True)
     spectrum = sp_fft.rfft(x, n_fft)
@@ -856,7 +858,8 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
     linear-prediction mode. Gates (any failing gives None with the note): at least
-    ``min_short_cycles`` periods in the short windows, the fitted mode explaining at least
+    ``min_short_cycles`` periods in the short windows (``min_short_cycles_against_bias`` for a
+    reading against the fit's bias), the fitted mode explaining at least
     half the short windows' energy, every block of passes preferring the same hypothesis, a
     block t value of at least ``min_short_t``, and the free best ratio inside (or next to)
     the preferred hypothesis's range.
@@ -909,7 +912,9 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
         # against that bias (short gap windows reading the shorter spall, short rest windows
         # the longer one) may decide from ``min_short_cycles_against_bias`` periods.
         if not (against_bias and cycles >= options.min_short_cycles_against_bias):
-            return None, f'{text}: under {options.min_short_cycles:g} cycles'
+            limit = options.min_short_cycles_against_bias if against_bias else \
+                options.min_short_cycles
+            return None, f'{text}: under {limit:g} cycles'
     if found['short_window_explained'] < 0.5:
         return None, f'{text}: the mode explains under half of the windows energy'
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
