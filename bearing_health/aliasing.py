@@ -23,8 +23,8 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    element that entered in the gap is still inside it and may land on the floor or strike
    roughness, which shows as a synchronous burst in the rest window. The feature is the
    largest rise of that average over its running minimum in the rest window (a ratio within
-   one band: transfer-function free; the exit's ring-down only decays). It is one-sided: its presence says "beyond", its
-   absence says nothing.
+   one band: transfer-function free; the exit's ring-down only decays). It is one-sided: its
+   presence says "beyond", its absence says nothing.
 3. **The same ratio from windows too short for linear prediction** (a second reading). The
    state with the long windows gives the mode (the spectral peak of its windows near the
    linear-prediction mode, or the strongest peak when linear prediction finds no pair);
