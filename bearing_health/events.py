@@ -31,6 +31,7 @@ The low-band reading of (3) stays as the gate that an entry stands out and as th
 
 from dataclasses import dataclass, field
 import math
+from typing import NamedTuple
 
 from bearing_health import signal as sig
 from bearing_health.errors import SignalError
@@ -291,22 +292,33 @@ def _past_sidelobes(energy, onset, stop, level, kernel, factor=2.0):
     return parts[-1][0], parts[-1][2]
 
 
-def _exit_onset(energy, onset, stop, level, base, n, fs_hz, band_hz, opt):
+class _Burst(NamedTuple):
+    """The exit burst as the onset readers see it: ensemble envelope up to its peak."""
+
+    energy: np.ndarray  # the exit-aligned ensemble of the timing band's squared envelope
+    stop: int  # index of the burst's peak
+    level: float  # detection level (noise and relative)
+    base: float  # noise floor of the ensemble
+    kernel: np.ndarray  # the timing band kernel's squared envelope (peak 1 at its centre)
+    lead_correction: float  # share of the kernel lead added back (EventOptions)
+
+
+def _exit_onset(burst, onset, level):
     """
-    Exit onset from a threshold crossing, with the band kernel's lead added back.
+    Exit onset from a crossing of ``level``, with the band kernel's lead added back.
 
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
     that level relative to the peak of the arrival the crossing opens (:func:`_arrivals`).
     """
-    local_peak = _arrivals(energy, onset, stop, level)[0][1]
-    if local_peak > level and opt.exit_lead_correction > 0.0:
-        onset += opt.exit_lead_correction * _kernel_lead_n(
-            n, fs_hz, band_hz, (level - base) / (local_peak - base))
+    local_peak = _arrivals(burst.energy, onset, burst.stop, level)[0][1]
+    if local_peak > level and burst.lead_correction > 0.0:
+        onset += burst.lead_correction * _kernel_lead(
+            burst.kernel, (level - burst.base) / (local_peak - burst.base))
     return onset
 
 
-def _past_release(exit_i, burst_i, entry_i, timing, release_n, kernel):
+def _past_release(exit_i, burst_i, entry_i, burst, release_n):
     """
     Exit onset past the release transient, when the burst starts with it.
 
@@ -316,27 +328,30 @@ def _past_release(exit_i, burst_i, entry_i, timing, release_n, kernel):
     arrival that starts there and is weaker than the burst that follows it is skipped (and
     the burst's sidelobes after it, :func:`_past_sidelobes`).
     """
-    energy, stop, level = timing[0], timing[1], timing[2]
-    parts = _arrivals(energy, burst_i, stop, level)
+    parts = _arrivals(burst.energy, burst_i, burst.stop, burst.level)
     tolerance = max(2.0, 0.2 * release_n)
     if len(parts) < 2 or abs(exit_i - (entry_i + release_n)) > tolerance:
         return exit_i
     if parts[0][1] >= max(part[1] for part in parts[1:]):
         return exit_i
-    onset, onset_level = _past_sidelobes(energy, parts[1][0], stop, level, kernel)
-    return _exit_onset(energy, onset, stop, max(onset_level, parts[1][2]), *timing[3:])
+    onset, onset_level = _past_sidelobes(burst.energy, parts[1][0], burst.stop, burst.level,
+                                         burst.kernel)
+    return _exit_onset(burst, onset, max(onset_level, parts[1][2]))
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
+    """Return :func:`_kernel_lead` of the band kernel of ``band_hz`` (at most 4096 samples)."""
+    return _kernel_lead(_band_kernel(min(n, 1 << 12), fs_hz, band_hz), fraction)
+
+
+def _kernel_lead(kernel, fraction):
     """
     Return the samples from where the band kernel's squared envelope reaches a fraction.
 
     Read on the main lobe: below its first null the lead is the null's (sidelobes ahead of a
     burst are no part of its onset, :func:`_past_sidelobes`).
     """
-    size = min(n, 1 << 12)
-    kernel = _band_kernel(size, fs_hz, band_hz)
-    peak = size // 2
+    peak = kernel.size // 2
     level = float(np.clip(fraction, 1e-6, 1.0))
     i = peak
     while i > 0 and kernel[i - 1] >= level and kernel[i - 1] <= kernel[i]:
@@ -722,10 +737,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                              opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     burst_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
-    timing_kernel = _band_kernel(min(n, 1 << 12), fs_hz, timing_band)
-    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi, timing_kernel)
-    timing = (ens_hi, i_peak, level_hi, base_hi, n, fs_hz, timing_band, opt)
-    exit_i = _exit_onset(ens_hi, burst_i, i_peak, burst_level, *timing[3:])
+    burst = _Burst(ens_hi, i_peak, level_hi, base_hi,
+                   _band_kernel(min(n, 1 << 12), fs_hz, timing_band), opt.exit_lead_correction)
+    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi, burst.kernel)
+    exit_i = _exit_onset(burst, burst_i, burst_level)
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     rows_lo = lo_c[grid]
     ens_lo = rows_lo.mean(axis=0)
@@ -764,8 +779,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
-        exit_i = _past_release(exit_i, burst_i, entry_i, timing, opt.release_s * fs_hz,
-                               timing_kernel)
+        exit_i = _past_release(exit_i, burst_i, entry_i, burst, opt.release_s * fs_hz)
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:

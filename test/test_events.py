@@ -160,17 +160,16 @@ def test_a_kernel_sidelobe_is_no_onset_but_a_first_touch_is():
 
 def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     energy, kernel = _kernel_burst([(100, 5.0), (110, 100.0)], size=160)
-    level, base = 0.5, 1e-6
-    timing = (energy, 110, level, base, 4096, FS, (6400.0, 25600.0), ev.EventOptions())
-    burst = ev._burst_onset(energy, 0, 110, level, 20)
-    exit_i = ev._exit_onset(energy, burst, 110, level, base, 4096, FS, (6400.0, 25600.0),
-                            ev.EventOptions())
+    level = 0.5
+    burst = ev._Burst(energy, 110, level, 1e-6, kernel, 1.0)
+    onset = ev._burst_onset(energy, 0, 110, level, 20)
+    exit_i = ev._exit_onset(burst, onset, level)
     assert exit_i == pytest.approx(100.0, abs=1.0)
     # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
-    moved = ev._past_release(exit_i, burst, 90.0, timing, 10.0, kernel)
+    moved = ev._past_release(exit_i, onset, 90.0, burst, 10.0)
     assert moved == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
-    assert ev._past_release(exit_i, burst, 90.0, timing, 30.0, kernel) == exit_i
+    assert ev._past_release(exit_i, onset, 90.0, burst, 30.0) == exit_i
 
 
 def test_arrivals_stop_at_stop_and_step_over_nan():
