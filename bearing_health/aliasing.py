@@ -85,6 +85,7 @@ FINE_BAND_FACTOR = 2.0  # top of the fixed-mode fits' band / top of the mode ban
 FIT_BAND_FRACTION = 0.6  # highest fixed-mode frequency / top of the mode band
 SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spurious mode
 SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
+HYPOTHESIS_POINTS = 7  # fixed-mode frequencies per hypothesis across its compression range
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 BETWEEN = 'between the two hypotheses'
 
@@ -809,14 +810,15 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
         return None
     length_s = float(np.median(mask.sum(axis=1))) / fd
     c_lo, c_hi = options.compression_range
-    grids = []
-    for lr in log_ratios:
-        ratios = np.exp(np.linspace(c_lo, c_hi, 7) * lr)
-        grids.append(ratios)
+    # Columns: each hypothesis's compressed range (HYPOTHESIS_POINTS each), then the free scan.
+    grids = [np.exp(np.linspace(c_lo, c_hi, HYPOTHESIS_POINTS) * lr) for lr in log_ratios]
     scan = np.exp(np.linspace(math.log(0.45), math.log(1.05), 33))
     ratios = np.concatenate(grids + [scan])
     freqs = f_long_hz * ratios if gap_is_short else f_long_hz / ratios
-    cycles = length_s * float(np.min(freqs[:14]))
+    short_cols = slice(0, HYPOTHESIS_POINTS)
+    long_cols = slice(HYPOTHESIS_POINTS, 2 * HYPOTHESIS_POINTS)
+    scan_cols = slice(2 * HYPOTHESIS_POINTS, None)
+    cycles = length_s * float(np.min(freqs[:2 * HYPOTHESIS_POINTS]))
     res = _fixed_mode_residuals(data, mask, fd, freqs, zeta)
     energy = float(np.sum(data ** 2))
     blocks = np.array_split(np.arange(data.shape[0]), N_BLOCKS)
@@ -824,25 +826,26 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     scores = []
     for part in blocks + [np.arange(data.shape[0])]:
         r = res[part].sum(axis=0)
-        scores.append(math.log(float(np.min(r[:7])) / float(np.min(r[7:14]))))
+        scores.append(math.log(float(np.min(r[short_cols])) / float(np.min(r[long_cols]))))
     total = res.sum(axis=0)
-    best = int(np.argmin(total[14:])) + 14
     block_scores = np.array(scores[:-1])
     spread = float(np.std(block_scores, ddof=1))
     t_value = float(np.mean(block_scores)) / max(spread / math.sqrt(len(blocks)), 1e-9)
     # The free ratio between the scan points (parabola through the least residual and its
     # neighbours), and its measured scatter: the blocks' free ratios, spread / sqrt(blocks).
     log_scan = np.log(scan)
-    free = _parabolic_minimum(log_scan, total[14:])
-    block_free = [_parabolic_minimum(log_scan, res[part, 14:].sum(axis=0)) for part in blocks]
+    free = _parabolic_minimum(log_scan, total[scan_cols])
+    block_free = [_parabolic_minimum(log_scan, res[part, scan_cols].sum(axis=0))
+                  for part in blocks]
     free_sd = float(np.std(block_free, ddof=1)) / math.sqrt(len(blocks))
+    best_residual = float(np.min(total[scan_cols]))
     return {'short_window_ratio_measured': math.exp(free),
             'short_window_ratio_log_sd': free_sd,
             'short_window_log_residual_ratio': scores[-1],
             'short_window_t': t_value,
             'short_window_blocks_agree': float(np.all(np.sign(block_scores)
                                                       == np.sign(scores[-1]))),
-            'short_window_explained': 1.0 - float(total[best]) / max(energy, 1e-300),
+            'short_window_explained': 1.0 - best_residual / max(energy, 1e-300),
             'short_window_cycles': cycles,
             'short_window_state': 'gap' if gap_is_short else 'rest',
             'short_window_mode_hz': float(f_long_hz)}
