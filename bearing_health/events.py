@@ -271,25 +271,25 @@ def _arrivals(energy, onset, stop, level, valley=0.5):
     return out
 
 
-def _past_sidelobes(energy, onset, stop, level, kernel, factor=2.0):
+def _past_sidelobes(energy, parts, stop, kernel, factor=2.0):
     """
-    Move a burst onset past leading arrivals that are the band kernel's sidelobes of later ones.
+    Index of the first of ``parts`` (:func:`_arrivals`) that is no band-kernel sidelobe.
 
     ``kernel`` is the band kernel's squared envelope (peak 1 at its centre): a zero-phase band
     repeats a strong arrival a few samples ahead at a few % of its power. An arrival weaker than
-    ``factor`` times what the later samples put on its peak that way is skipped.
+    ``factor`` times what the later samples (to ``stop``) put on its peak that way is skipped;
+    the last arrival is never skipped.
     """
-    parts = _arrivals(energy, onset, stop, level)
     mid = kernel.size // 2
-    for (start, _, start_level), (following, _, _) in zip(parts[:-1], parts[1:]):
+    for k, ((start, _, _), (following, _, _)) in enumerate(zip(parts[:-1], parts[1:])):
         lo = int(math.floor(start)) + 1
         hi = int(math.floor(following)) + 1
         top = lo + int(np.argmax(energy[lo:hi]))
         later = np.arange(hi, stop + 1)
         lags = np.clip(mid + top - later, 0, kernel.size - 1)
         if energy[top] >= factor * float(np.max(energy[later] * kernel[lags])):
-            return start, start_level
-    return parts[-1][0], parts[-1][2]
+            return k
+    return len(parts) - 1
 
 
 class _Burst(NamedTuple):
@@ -297,46 +297,44 @@ class _Burst(NamedTuple):
 
     energy: np.ndarray  # the exit-aligned ensemble of the timing band's squared envelope
     stop: int  # index of the burst's peak
-    level: float  # detection level (noise and relative)
     base: float  # noise floor of the ensemble
     kernel: np.ndarray  # the timing band kernel's squared envelope (peak 1 at its centre)
     lead_correction: float  # share of the kernel lead added back (EventOptions)
+    parts: list  # its arrivals from the first crossing of the level (:func:`_arrivals`)
 
 
-def _exit_onset(burst, onset, level):
+def _exit_onset(burst, k):
     """
-    Exit onset from a crossing of ``level``, with the band kernel's lead added back.
+    Exit onset of arrival ``k`` of the burst, with the band kernel's lead added back.
 
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
-    that level relative to the peak of the arrival the crossing opens (:func:`_arrivals`).
+    the arrival's onset level relative to its own peak.
     """
-    local_peak = _arrivals(burst.energy, onset, burst.stop, level)[0][1]
-    if local_peak > level and burst.lead_correction > 0.0:
+    onset, peak, level = burst.parts[k]
+    if peak > level and burst.lead_correction > 0.0:
         onset += burst.lead_correction * _kernel_lead(
-            burst.kernel, (level - burst.base) / (local_peak - burst.base))
+            burst.kernel, (level - burst.base) / (peak - burst.base))
     return onset
 
 
-def _past_release(exit_i, burst_i, entry_i, burst, release_n):
+def _past_release(k, entry_i, burst, release_n):
     """
-    Exit onset past the release transient, when the burst starts with it.
+    Index of the exit arrival past the release transient, when the burst starts with it.
 
     The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
     model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
-    onset read at the low threshold of a clean record takes for the first exit contact. An
-    arrival that starts there and is weaker than the burst that follows it is skipped (and
-    the burst's sidelobes after it, :func:`_past_sidelobes`).
+    onset read at the low threshold of a clean record takes for the first exit contact. The
+    exit arrival ``k``, when it starts there and is weaker than an arrival that follows it,
+    is skipped (and the burst's sidelobes after it, :func:`_past_sidelobes`).
     """
-    parts = _arrivals(burst.energy, burst_i, burst.stop, burst.level)
+    parts = burst.parts
     tolerance = max(2.0, 0.2 * release_n)
-    if len(parts) < 2 or abs(exit_i - (entry_i + release_n)) > tolerance:
-        return exit_i
-    if parts[0][1] >= max(part[1] for part in parts[1:]):
-        return exit_i
-    onset, onset_level = _past_sidelobes(burst.energy, parts[1][0], burst.stop, burst.level,
-                                         burst.kernel)
-    return _exit_onset(burst, onset, max(onset_level, parts[1][2]))
+    if k + 1 >= len(parts) or abs(_exit_onset(burst, k) - (entry_i + release_n)) > tolerance:
+        return k
+    if parts[k][1] >= max(part[1] for part in parts[k + 1:]):
+        return k
+    return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop, burst.kernel)
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
@@ -737,10 +735,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                              opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     burst_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
-    burst = _Burst(ens_hi, i_peak, level_hi, base_hi,
-                   _band_kernel(min(n, 1 << 12), fs_hz, timing_band), opt.exit_lead_correction)
-    burst_i, burst_level = _past_sidelobes(ens_hi, burst_i, i_peak, level_hi, burst.kernel)
-    exit_i = _exit_onset(burst, burst_i, burst_level)
+    burst = _Burst(ens_hi, i_peak, base_hi, _band_kernel(min(n, 1 << 12), fs_hz, timing_band),
+                   opt.exit_lead_correction, _arrivals(ens_hi, burst_i, i_peak, level_hi))
+    exit_k = _past_sidelobes(ens_hi, burst.parts, i_peak, burst.kernel)
+    exit_i = _exit_onset(burst, exit_k)
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     rows_lo = lo_c[grid]
     ens_lo = rows_lo.mean(axis=0)
@@ -779,7 +777,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
-        exit_i = _past_release(exit_i, burst_i, entry_i, burst, opt.release_s * fs_hz)
+        exit_i = _exit_onset(burst, _past_release(exit_k, entry_i, burst, opt.release_s * fs_hz))
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:

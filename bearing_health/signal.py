@@ -54,8 +54,7 @@ def autocorrelation(x, max_lag):
     """Biased autocorrelation r[0..max_lag] of a mean-removed signal (FFT method)."""
     x = np.asarray(x, dtype=np.float64) - np.mean(x)
     n = x.size
-    from scipy.fft import next_fast_len
-    nfft = next_fast_len(n + int(max_lag) + 1, real=True)  # no circular wrap up to max_lag
+    nfft = sp_fft.next_fast_len(n + int(max_lag) + 1, real=True)  # no circular wrap up to max_lag
     spectrum = sp_fft.rfft(x, nfft)
     r = sp_fft.irfft(spectrum * np.conj(spectrum), nfft)[:max_lag + 1]
     return r / n

@@ -144,32 +144,35 @@ def _kernel_burst(peaks, size=256):
     return out, kernel
 
 
+def _first_real_onset(energy, kernel, level, stop):
+    onset = ev._burst_onset(energy, 0, stop, level, 10)
+    parts = ev._arrivals(energy, onset, stop, level)
+    return onset, parts[ev._past_sidelobes(energy, parts, stop, kernel)][0]
+
+
 def test_a_kernel_sidelobe_is_no_onset_but_a_first_touch_is():
     energy, kernel = _kernel_burst([(120, 100.0)])
     level = 0.01 * 100.0
-    onset = ev._burst_onset(energy, 0, 120, level, 10)
+    onset, start = _first_real_onset(energy, kernel, level, 120)
     assert onset < 115  # the sidelobe (3 % five samples early) crosses the level
-    start, _ = ev._past_sidelobes(energy, onset, 120, level, kernel)
     assert 115.5 < start < 117  # the main lobe's own crossing
     # A real first touch, 20 % of the burst six samples earlier, is kept.
     energy, kernel = _kernel_burst([(114, 20.0), (120, 100.0)])
-    onset = ev._burst_onset(energy, 0, 120, level, 10)
-    start, _ = ev._past_sidelobes(energy, onset, 120, level, kernel)
+    _, start = _first_real_onset(energy, kernel, level, 120)
     assert 110 < start < 114
 
 
 def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     energy, kernel = _kernel_burst([(100, 5.0), (110, 100.0)], size=160)
     level = 0.5
-    burst = ev._Burst(energy, 110, level, 1e-6, kernel, 1.0)
     onset = ev._burst_onset(energy, 0, 110, level, 20)
-    exit_i = ev._exit_onset(burst, onset, level)
-    assert exit_i == pytest.approx(100.0, abs=1.0)
+    burst = ev._Burst(energy, 110, 1e-6, kernel, 1.0, ev._arrivals(energy, onset, 110, level))
+    assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=1.0)
     # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
-    moved = ev._past_release(exit_i, onset, 90.0, burst, 10.0)
-    assert moved == pytest.approx(110.0, abs=1.0)
+    moved = ev._past_release(0, 90.0, burst, 10.0)
+    assert ev._exit_onset(burst, moved) == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
-    assert ev._past_release(exit_i, onset, 90.0, burst, 30.0) == exit_i
+    assert ev._past_release(0, 90.0, burst, 30.0) == 0
 
 
 def test_arrivals_stop_at_stop_and_step_over_nan():
