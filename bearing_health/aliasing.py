@@ -68,7 +68,7 @@ from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import analytic_band_rfft, check_signal
+from bearing_health.signal import analytic_band_rfft, check_signal, hann_window
 import numba
 import numpy as np
 from scipy import fft as sp_fft
@@ -731,7 +731,7 @@ def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
         return None
     data = np.array(segs)
     nfft = 1 << int(math.ceil(math.log2(16 * n)))
-    power = np.mean(np.abs(np.fft.rfft(data[:, :n] * np.hanning(n), nfft)) ** 2, axis=0)
+    power = np.mean(np.abs(np.fft.rfft(data[:, :n] * hann_window(n), nfft)) ** 2, axis=0)
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
     lo, hi = band_hz if band_hz is not None else (0.8 * f_guess_hz, 1.25 * f_guess_hz)
     band = np.flatnonzero((freqs >= lo) & (freqs <= hi))
@@ -818,7 +818,7 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     short_cols = slice(0, HYPOTHESIS_POINTS)
     long_cols = slice(HYPOTHESIS_POINTS, 2 * HYPOTHESIS_POINTS)
     scan_cols = slice(2 * HYPOTHESIS_POINTS, None)
-    cycles = length_s * float(np.min(freqs[:2 * HYPOTHESIS_POINTS]))
+    cycles = length_s * float(min(freqs[short_cols].min(), freqs[long_cols].min()))
     res = _fixed_mode_residuals(data, mask, fd, freqs, zeta)
     energy = float(np.sum(data ** 2))
     blocks = np.array_split(np.arange(data.shape[0]), N_BLOCKS)
@@ -872,7 +872,6 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
         # No mode from linear prediction: the strongest spectral peak of the long windows
         # inside the mode band (a mode that does not shift fails the gates below).
         band = (2.0 * options.mode_band_hz[0], 0.8 * min(options.mode_band_hz[1], 0.4 * fd))
-        f_long = math.sqrt(band[0] * band[1])
         zeta = 0.03
         peak = _spectral_peak_hz(y, fd, long_windows, band[0] / 8.0, band_hz=band)
     else:
@@ -929,6 +928,19 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     return (free, found['short_window_ratio_log_sd'], against_bias), text
 
 
+def _hypothesis_ranges(log_ratios, options):
+    """Log-ratio ranges each hypothesis allows: c x its prediction (and more shift, longer)."""
+    lr_s, lr_l = log_ratios
+    c_lo, c_hi = options.compression_range
+    return (c_hi * lr_s, c_lo * lr_s), (SPURIOUS_FACTOR * lr_l, c_lo * lr_l)
+
+
+def _range_distances(reading, log_ratios, options):
+    """Distances of a log-ratio reading from the shorter and the longer hypothesis's range."""
+    return tuple(max(lo - reading, reading - hi, 0.0)
+                 for lo, hi in _hypothesis_ranges(log_ratios, options))
+
+
 def _range_vote(reading, log_ratios, sd, options):
     """
     Return ``(score, lean, note)`` for one reading of the log frequency ratio.
@@ -947,14 +959,8 @@ def _range_vote(reading, log_ratios, sd, options):
     lr_s, lr_l = log_ratios
     if not (math.isfinite(reading) and math.isfinite(sd)):
         return None, 0.0, 'no finite reading or scatter'
-    c_lo, c_hi = options.compression_range
-    short_range = (c_hi * lr_s, c_lo * lr_s)
-    long_range = (SPURIOUS_FACTOR * lr_l, c_lo * lr_l)
-
-    def distance(rng):
-        return max(rng[0] - reading, reading - rng[1], 0.0)
-
-    d_short, d_long = distance(short_range), distance(long_range)
+    short_range, long_range = _hypothesis_ranges(log_ratios, options)
+    d_short, d_long = _range_distances(reading, log_ratios, options)
     lean = 1.0 if d_short < d_long else -1.0
     if d_short == d_long:
         # Inside both ranges (closely spaced predictions overlap once compressed): the lean
@@ -977,10 +983,7 @@ def _range_vote(reading, log_ratios, sd, options):
 
 def _clear_lean(reading, log_ratios, sd, options):
     """Return +1 / -1 when ``reading`` is at least ``sd`` nearer the short / long range, else 0."""
-    lr_s, lr_l = log_ratios
-    c_lo, c_hi = options.compression_range
-    d_short = max(c_hi * lr_s - reading, reading - c_lo * lr_s, 0.0)
-    d_long = max(SPURIOUS_FACTOR * lr_l - reading, reading - c_lo * lr_l, 0.0)
+    d_short, d_long = _range_distances(reading, log_ratios, options)
     if abs(d_short - d_long) < sd:
         return 0.0
     return 1.0 if d_short < d_long else -1.0
@@ -1276,9 +1279,19 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     freq_note = ''
     source = 'none'
     lr_s, lr_l = math.log(r_short), math.log(r_long)
-    fallback = lr_s - lr_l >= 0.03
+    sep = lr_s - lr_l
     if measured is None:
         freq_note = 'no shaft-mode resonance found in the low band'
+        if sep >= 0.03:
+            # Linear prediction found no usable pair of modes: the fixed-mode fit alone, on
+            # the long windows' strongest spectral peak (its gates refuse a mode that does not
+            # shift).
+            free, short_note = _short_window_decision(
+                fine, y, fd, rows, (gap_windows, rest_windows), gap_len <= rest_len,
+                None, None, (lr_s, lr_l), opt, half_width / omega_c, margin_s, evidence)
+            freq_score, source, note = _combine_readings(None, free, short_note, '',
+                                                         (lr_s, lr_l), opt)
+            freq_note = f'{freq_note}; {note}'
     else:
         ratio, f_rest, f_gap, all_ratios, blocks, dampings = measured
         evidence['freq_ratio_measured'] = ratio
@@ -1289,7 +1302,6 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         evidence['gap_window_cycles'] = cycles_gap
         evidence['rest_window_cycles'] = cycles_rest
         lr_m = math.log(ratio)
-        sep = lr_s - lr_l
         # Scatter: over the orders, and of the pass blocks (robust: a block can pick a wrong
         # pole; the whole set has the block scatter / sqrt(blocks)); never below
         # ``ratio_sd_floor`` (log units).
@@ -1316,7 +1328,6 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         lp_modes = (f_rest, f_gap)
         if sep < 0.03:
             freq_note = 'the two hypotheses predict the same frequency ratio'
-            fallback = False
         elif min(cycles_gap, cycles_rest) < opt.min_cycles:
             freq_note = (f'stiffness windows too short for the mode ({cycles_gap:.1f} / '
                          f'{cycles_rest:.1f} cycles, need {opt.min_cycles:g})')
@@ -1345,14 +1356,13 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             lp_vote = _range_vote(lr_m, (lr_s, lr_l), sd_l, opt)
             evidence['freq_vote_short'] = float('nan') if lp_vote[0] is None else lp_vote[0]
             freq_note = lp_vote[2]
-        if fallback and sep >= 0.03:
+        if sep >= 0.03:
             # The fixed-mode fit of the shorter state's windows: a second reading of the same
             # ratio, and the only one when the windows are too short for linear prediction.
             free, short_note = _short_window_decision(
                 fine, y, fd, rows, (gap_windows, rest_windows), short_gap,
                 lp_modes, dampings, (lr_s, lr_l), opt, half_width / omega_c, margin_s,
                 evidence)
-            fallback = False
             peak = evidence.get('short_window_spectral_peak_hz', float('nan'))
             f_lp = f_rest if short_gap else f_gap
             if lp_vote is not None and lp_vote[0] is not None and not (
@@ -1363,15 +1373,6 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                                              f'the spectral peak {peak:.0f} Hz')
             freq_score, source, freq_note = _combine_readings(
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
-    if fallback:
-        # Linear prediction found no usable pair of modes: the fixed-mode fit alone, on the
-        # long windows' strongest spectral peak (its gates refuse a mode that does not shift).
-        free, short_note = _short_window_decision(
-            fine, y, fd, rows, (gap_windows, rest_windows), gap_len <= rest_len,
-            None, None, (lr_s, lr_l), opt, half_width / omega_c, margin_s, evidence)
-        freq_score, source, note = _combine_readings(None, free, short_note, '', (lr_s, lr_l),
-                                                     opt)
-        freq_note = f'{freq_note}; {note}' if freq_note else note
 
     burst_fires = burst is not None and burst[0] >= burst[1]
     if burst_fires:

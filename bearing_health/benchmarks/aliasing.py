@@ -153,9 +153,12 @@ def _row(bearing, length_deg, decision):
             'burst_thr': ev.get('rest_burst_threshold', math.inf),
             'cycles': min(ev.get('gap_window_cycles', 0.0), ev.get('rest_window_cycles', 0.0)),
             'free_ratio': ev.get('short_window_ratio_measured', math.nan),
-            'short_cycles': ev.get('short_window_cycles', math.nan),
             'source': ev.get('decided_by', 'undetermined') if decision.beyond_one_spacing
             is not None else 'undetermined'}
+
+
+def _label(name, key):
+    return f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
 
 
 def _decide(bearing, rec, rpm, load_n, events):
@@ -203,13 +206,11 @@ def run(args):
             progress.update(1)
     print('decision accuracy (undetermined counts as not correct):')
     for (name, key), group in sorted(by_bearing.items()):
-        label = f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
-        _summary(label, group)
+        _summary(_label(name, key), group)
     print('  unseen structures (random masses, stiffness, measurement point, depth, slip, '
           'noise, centre):')
     for (name, key), group in sorted(unseen_rows.items()):
-        label = f'{name}, ' + ('event times given' if key == 'events' else 'own synchronisation')
-        _summary(label, group)
+        _summary(_label(name, key), group)
     for (name, key), group in sorted(by_bearing.items()):
         if key == 'events':
             print(f'  decided by ({name}, event times given): {_sources(group)}')
