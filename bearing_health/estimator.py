@@ -26,6 +26,8 @@ LEVEL_OK = 'OK'
 LEVEL_WARN = 'WARN'
 LEVEL_ERROR = 'ERROR'
 DEFAULT_LOAD_N = 1000.0
+# Without a shaft speed, impact combs are searched up to a 500 Hz fundamental (4 harmonics).
+UNKNOWN_SPEED_MAX_ENVELOPE_HZ = 2000.0
 
 
 # Relative error of the corrected size itself (MAE 4.4 % on the simulated 1-4 mm,
@@ -198,28 +200,29 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         x = x[:max_n]
     if shaft_hz is None:
         shaft_hz = recording.shaft_hz
-    if shaft_hz is None:
-        shaft_hz, score = sig.estimate_shaft_hz(x, fs)
-        notes.append(f'shaft speed estimated from the signal ({shaft_hz:.2f} Hz, '
-                     f'{score:.0f} dB)')
-    shaft_hz = float(shaft_hz)
-    if not (shaft_hz > 0 and math.isfinite(shaft_hz)):
-        raise ParameterError('shaft_hz', shaft_hz, 'must be a positive number')
-    ff = fault_frequencies(bearing, shaft_hz)
-    result.shaft_hz = shaft_hz
-    result.bpfo_hz = ff.bpfo_hz
-    if x.size / fs < 8.0 / ff.bpfo_hz:
-        raise SignalError(f'recording is {x.size / fs:.3g} s long: need at least 8 ball passes '
-                          f'({8.0 / ff.bpfo_hz:.3g} s)')
-    nyquist_needed = 6.0 * ff.bpfi_hz
-    if 0.5 * fs < nyquist_needed:
-        raise SignalError(f'sample rate {fs:g} Hz is too low for the fault lines '
-                          f'(need > {2 * nyquist_needed:.0f} Hz)')
+    if shaft_hz is not None:
+        shaft_hz = float(shaft_hz)
+        if not (shaft_hz > 0 and math.isfinite(shaft_hz)):
+            raise ParameterError('shaft_hz', shaft_hz, 'must be a positive number')
+        ff = fault_frequencies(bearing, shaft_hz)
+        result.shaft_hz = shaft_hz
+        result.bpfo_hz = ff.bpfo_hz
+        if x.size / fs < 8.0 / ff.bpfo_hz:
+            raise SignalError(f'recording is {x.size / fs:.3g} s long: need at least 8 ball '
+                              f'passes ({8.0 / ff.bpfo_hz:.3g} s)')
+        nyquist_needed = 6.0 * ff.bpfi_hz
+        if 0.5 * fs < nyquist_needed:
+            raise SignalError(f'sample rate {fs:g} Hz is too low for the fault lines '
+                              f'(need > {2 * nyquist_needed:.0f} Hz)')
+        max_env_hz = min(0.5 * fs, 5.0 * ff.bpfi_hz + 2 * shaft_hz)
+    else:
+        max_env_hz = min(0.5 * fs, UNKNOWN_SPEED_MAX_ENVELOPE_HZ)
     whitened, ar = sig.whiten(x, max_order=opt.max_ar_order)
     spectrum = sp_fft.rfft(whitened)
-    max_env_hz = min(0.5 * fs, 5.0 * ff.bpfi_hz + 2 * shaft_hz)
     kurt = sig.fast_kurtogram(whitened, fs, max_level=opt.kurtogram_levels,
                               min_hz=max(2 * max_env_hz, 0.0), spectrum=spectrum)
+    if shaft_hz is None:
+        return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
     decisions = []
     for band in (kurt.band_hz, None):
         env = np.abs(sig.analytic_band_rfft(spectrum, whitened.size, fs, band)) ** 2
@@ -376,6 +379,35 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if not result.extra['one_spacing_decided']:
         notes.append(f'if longer than one element spacing it would be '
                      f'{size.corrected_unaliased_m * 1e3:.2f} mm')
+    result.message = '; '.join(notes)
+    return result
+
+
+def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result):
+    """
+    Refuse the fault decision when no shaft speed is given; say what the envelope shows.
+
+    A comb at f0 is the outer-race BPFO, the inner-race BPFI or the ball's 2 BSF at three
+    different speeds, and the raw spectrum's strongest comb is as often a fault family (or a
+    subharmonic of one) as the shaft: on the CWRU records and the simulator alike, guessing
+    the speed gave the wrong fault type or none. A healthy bearing's varying compliance
+    makes a ball-pass comb too. So only the strongest comb and its three readings are said.
+    """
+    env = np.abs(sig.analytic_band_rfft(spectrum, whitened.size, fs, kurt.band_hz)) ** 2
+    freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
+    f0, score = sig.comb_fundamental_hz(amp, freqs[1] - freqs[0], 2.0, max_env_hz / 4.0)
+    ratios = fault_frequencies(bearing, 1.0)
+    readings = {det.OUTER_RACE: f0 / ratios.bpfo_hz, det.INNER_RACE: f0 / ratios.bpfi_hz,
+                det.BALL: f0 / (2.0 * ratios.bsf_hz)}
+    result.fault_detected = False
+    result.level = LEVEL_WARN
+    result.extra = {'kurtogram_band_hz': list(kurt.band_hz), 'kurtosis': kurt.best_kurtosis,
+                    'envelope_comb_hz': f0, 'envelope_comb_db': score,
+                    'speed_readings_rpm': {k: 60.0 * v for k, v in readings.items()}}
+    said = ', '.join(f'{k.replace("_", " ")} at {60.0 * v:.0f} rpm' for k, v in readings.items())
+    notes.append(f'shaft speed unknown: give it (--rpm, or shaft_hz in the recording) to '
+                 f'decide the fault type; the strongest envelope comb is at {f0:.2f} Hz '
+                 f'({score:.1f} dB), a fault line there would be {said}')
     result.message = '; '.join(notes)
     return result
 

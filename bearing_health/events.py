@@ -364,6 +364,9 @@ def _band_kernel(size, fs_hz, band_hz, taper=0.25):
     kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
                                            taper)) ** 2
     kernel = np.roll(kernel, size // 2)
+    if not kernel[size // 2] > 0.0:
+        raise SignalError(f'empty event band {band_hz[0]:.0f}-{band_hz[1]:.0f} Hz at '
+                          f'{fs_hz:g} Hz sampling: the events cannot be timed')
     return kernel / kernel[size // 2]
 
 
@@ -584,9 +587,10 @@ def _locate_entry(p_lo, start, stop, exit_i, n, fs_hz, entry_band, pivot_s, opt)
                   & (peaks <= strongest - start)]
     if peaks.size:
         strongest = start + int(peaks[0])
-    if entry_snr < opt.entry_threshold:
+    if not entry_snr >= opt.entry_threshold:  # (NaN: an empty or degenerate entry band)
+        above = f'{10 * math.log10(entry_snr):.1f} dB' if entry_snr > 0 else 'nothing'
         raise SignalError(f'no entry (de-stress) event stands out before the exit impacts '
-                          f'(strongest {10 * math.log10(entry_snr):.1f} dB above the noise)')
+                          f'(strongest {above} above the noise)')
     # Onset of the de-stress transient: walk back from its first peak (bridging dips shorter
     # than the pivot) to the midpoint of its leading edge (half amplitude).
     entry_level = max(opt.onset_level * noise_lo, opt.onset_fraction * p_lo[strongest])

@@ -332,40 +332,47 @@ def angular_resample(x, phase_rad, samples_per_rev):
     return angles, CubicSpline(phase, np.asarray(x, dtype=np.float64))(angles)
 
 
-def estimate_shaft_hz(x, fs_hz, nominal_hz=None, search_fraction=0.05, n_harmonics=4,
-                      low_hz=3.0, high_hz=200.0):
+def comb_fundamental_hz(amplitude, df_hz, low_hz, high_hz, n_harmonics=4):
     """
-    Estimate the shaft speed (hertz) from the 1x..n x harmonics in the raw spectrum.
+    Return ``(f0_hz, score_db)``: the strongest harmonic comb of an amplitude spectrum.
 
-    With ``nominal_hz`` the search is limited to +-``search_fraction`` around it, otherwise
-    to ``[low_hz, high_hz]``. The score of a candidate f is the sum over harmonics of the
-    peak (log) amplitude within one bin of k f, relative to the local median (a harmonic-sum
-    detector). Returns ``(shaft_hz, score)``; the score (dB above background) says how clear
-    the shaft lines are (< 3 dB: unreliable).
+    ``amplitude`` is sampled every ``df_hz`` from 0 Hz. A candidate f in ``[low_hz, high_hz]``
+    scores the mean over its harmonics 1..``n_harmonics`` of the peak (log) amplitude within
+    one bin of k f, relative to the local median (a harmonic-sum detector); the score says in
+    dB how clearly the comb stands above the background (< 3 dB: unreliable).
     """
-    x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    w = hann_window(n)
-    amp = np.abs(sp_fft.rfft((x - x.mean()) * w))
-    df = fs_hz / n
-    if nominal_hz:
-        lo, hi = nominal_hz * (1 - search_fraction), nominal_hz * (1 + search_fraction)
-    else:
-        lo, hi = low_hz, high_hz
-    lo = max(lo, 3.0 * df)
-    if hi <= lo:
-        return (nominal_hz, 0.0)
+    amp = np.asarray(amplitude, dtype=np.float64)
+    lo = max(low_hz, 3.0 * df_hz)
+    top_bin = int(min(amp.size - 2, (high_hz * n_harmonics * 1.1) / df_hz))
+    if high_hz <= lo or top_bin < 8:
+        return (float('nan'), 0.0)
     log_amp = np.log10(amp + 1e-300)
-    top_bin = int(min(amp.size - 2, (hi * n_harmonics * 1.1) / df))
-    background = sps.medfilt(log_amp[:top_bin + 2], 2 * max(3, int(2.0 / df) // 2) + 1)
+    background = sps.medfilt(log_amp[:top_bin + 2], 2 * max(3, int(2.0 / df_hz) // 2) + 1)
     rel = log_amp[:top_bin + 2] - background
-    candidates = np.arange(lo, hi, df / (2 * n_harmonics))
+    candidates = np.arange(lo, high_hz, df_hz / (2 * n_harmonics))
     scores = np.zeros(candidates.size)
     for k in range(1, n_harmonics + 1):
-        bins = np.rint(candidates * k / df).astype(int)
+        bins = np.rint(candidates * k / df_hz).astype(int)
         ok = bins + 1 < rel.size
         b = np.clip(bins, 1, rel.size - 2)
         local = np.maximum(np.maximum(rel[b - 1], rel[b]), rel[b + 1])
         scores += np.where(ok, local, 0.0) / n_harmonics
     best = int(np.argmax(scores))
     return float(candidates[best]), float(20.0 * scores[best])
+
+
+def estimate_shaft_hz(x, fs_hz, nominal_hz, search_fraction=0.05, n_harmonics=4):
+    """
+    Refine a nominal shaft speed (hertz) from the 1x..n x harmonics in the raw spectrum.
+
+    The search is limited to +-``search_fraction`` around ``nominal_hz``: without a nominal
+    speed, the strongest comb of a faulty bearing's raw spectrum is often a fault family (or
+    one of its subharmonics), not the shaft (:func:`comb_fundamental_hz`). Returns
+    ``(shaft_hz, score_db)``.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    amp = np.abs(sp_fft.rfft((x - x.mean()) * hann_window(n)))
+    shaft_hz, score = comb_fundamental_hz(amp, fs_hz / n, nominal_hz * (1 - search_fraction),
+                                          nominal_hz * (1 + search_fraction), n_harmonics)
+    return (nominal_hz, 0.0) if not math.isfinite(shaft_hz) else (shaft_hz, score)

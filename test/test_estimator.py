@@ -121,3 +121,17 @@ def test_cli_summary_says_when_within_one_spacing_is_only_assumed(tmp_path, caps
     assert main(['estimate', str(path)]) == 0
     out = capsys.readouterr().out
     assert 'assumed within one element spacing' in out
+
+
+def test_unknown_speed_gives_the_comb_and_its_readings_not_a_guessed_fault(spall):
+    unknown = Recording(signal=spall.signal, fs_hz=spall.fs_hz, load_n=2000.0,
+                        bearing=spall.bearing)
+    res = estimate_recording(unknown)
+    assert not res.fault_detected and res.fault_type == 'none' and res.level == 'WARN'
+    assert 'shaft speed unknown' in res.message and '--rpm' in res.message
+    assert math.isnan(res.defect_size_mm)
+    # The impact comb is the BPFO here: its outer-race reading is the true speed.
+    readings = res.extra['speed_readings_rpm']
+    assert readings['outer_race'] == pytest.approx(60.0 * SHAFT_HZ, rel=0.01)
+    assert readings['inner_race'] < readings['ball'] < readings['outer_race']
+    assert json.loads(json.dumps(res.to_dict()))['level'] == 'WARN'

@@ -181,3 +181,8 @@ def test_arrivals_stop_at_stop_and_step_over_nan():
     assert parts == [(0.5, 9.0, 1.0)]
     parts = ev._arrivals(np.array([0, 5, np.nan, 5, 0.5, 0, 20, 30.0]), 0.5, 7, level=1.0)
     assert len(parts) == 2 and parts[1][1] == 30.0
+
+
+def test_an_empty_band_is_refused_with_its_range():
+    with pytest.raises(SignalError, match='empty event band'):
+        ev._band_kernel(256, 1000.0, (600.0, 700.0))
