@@ -7,7 +7,8 @@ per variant: other sample rates, a softer sensor mount (resonance 8 kHz instead 
 3 % slip, 5 dB noise, a shallow or deep spall, sloped edges, a rough floor, a spall 25 deg off
 the load-zone centre (the estimator assumes the centre), and the load or the speed withheld
 from the estimator. Prints the corrected size error per case, its distance from the truth in
-stated standard uncertainties (z), and the variant's mean absolute error.
+stated standard uncertainties (z), and the variant's mean absolute error. (At these cases the
+element touches neither the 45 deg walls nor the floor: those variants equal the reference.)
 """
 
 from dataclasses import replace
@@ -59,8 +60,8 @@ def run(args):
     variants = dict(list(VARIANTS.items())[:3]) if args.quick else VARIANTS
     print('robustness: corrected size error (z = |error| / stated uncertainty) per case, '
           '6205, 15 dB, seed 21')
-    print(f'  {"variant":26s} ' + ' '.join(f'{f"{L:g}mm/{rpm:.0f}/{load:.0f}N":>22s}'
-                                            for L, rpm, load in CASES) + '      MAE')
+    heads = ' '.join(f'{f"{L:g}mm/{rpm:.0f}/{load:.0f}N":>22s}' for L, rpm, load in CASES)
+    print(f'  {"variant":26s} {heads}      MAE')
     for name, (sim, defect, withheld) in variants.items():
         cells, errors = [], []
         for length, rpm, load in CASES:
