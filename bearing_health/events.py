@@ -205,6 +205,30 @@ def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12):
     return np.array([_parabolic(envelope, int(p)) for p in peaks])
 
 
+def _onto_high_band_burst(impacts, energy, period_n, reach_n, min_ratio=10.0):
+    """
+    Move the located impact train onto the passes' strongest high-band burst, when elsewhere.
+
+    The exit re-stress dominates the band above the de-stress (physics.md B). A train that the
+    kurtogram band located on another event (a strong de-stress under a soft sensor mount at
+    light load) carries less than ``1 / min_ratio`` of the pass's high-band peak (``energy``,
+    above its median) within ``reach_n`` samples of its positions: then every position moves
+    by the peak's offset in the pass ensemble.
+    """
+    half = int(0.5 * period_n)
+    idx = np.rint(impacts).astype(int)
+    idx = idx[(idx - half >= 0) & (idx + half < energy.size)]
+    if idx.size < 2:
+        return impacts
+    ensemble = energy[idx[:, None] + np.arange(-half, half + 1)[None, :]].mean(axis=0)
+    floor = float(np.median(ensemble))
+    top = int(np.argmax(ensemble))
+    own = float(np.max(ensemble[max(0, half - reach_n):half + reach_n + 1]))
+    if ensemble[top] - floor <= min_ratio * max(own - floor, 0.0):
+        return impacts
+    return impacts + float(top - half)
+
+
 def _crossing(y, i, level):
     """Fractional index between i - 1 and i where ``y`` rises through ``level``."""
     if i <= 0 or y[i] == y[i - 1]:
@@ -687,6 +711,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if periodic.mean() < 0.6 or contrast < 2.5 * math.log(period_n):
         raise SignalError(f'no clear impact train at the pass period ({100 * periodic.mean():.0f}'
                           f' % periodic intervals, impact contrast {contrast:.1f})')
+    impacts = _onto_high_band_burst(impacts, e_t, period_n,
+                                    int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz)))
     # Window before each impact: clear of the previous pass's impact (slip included).
     intervals_n = np.diff(impacts)
     single = intervals_n[intervals_n < 1.5 * period_n]

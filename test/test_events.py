@@ -186,3 +186,17 @@ def test_arrivals_stop_at_stop_and_step_over_nan():
 def test_an_empty_band_is_refused_with_its_range():
     with pytest.raises(SignalError, match='empty event band'):
         ev._band_kernel(256, 1000.0, (600.0, 700.0))
+
+
+def test_train_located_off_the_high_band_burst_moves_onto_it():
+    period = 200
+    energy = np.ones(20 * period)
+    located = np.arange(1, 19) * period + 0.3
+    energy[located.astype(int)] += 2.0  # what the kurtogram band found: weak up here
+    energy[located.astype(int) + 30] += 100.0  # the re-stress, 30 samples later
+    moved = ev._onto_high_band_burst(located, energy, period, 5)
+    np.testing.assert_allclose(moved, located + 30.0)
+    # A train on its own burst (the exit a few samples off the located peak) stays put.
+    energy[located.astype(int) + 3] += 50.0
+    np.testing.assert_array_equal(ev._onto_high_band_burst(located, energy, period, 5),
+                                  located)
