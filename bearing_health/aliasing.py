@@ -32,11 +32,12 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    fixed frequency, with free amplitude and phase per window (no offset term), is fitted to
    every short window; the residual over all windows, scanned over the ratio, gives the best
    ratio and which hypothesis fits better, with its significance and the scatter of the
-   ratio from blocks of passes. It works from one period of the mode per window (linear
-   prediction needs 2.5), from half a period when it reads against its own bias (no offset
+   ratio from blocks of passes. It works from 1.5 periods of the mode per window (linear
+   prediction needs 3), from half a period when it reads against its own bias (no offset
    term: the quasi-static step of the stiffness change makes the short state's mode read
    low, so short gap windows reading "shorter" or short rest windows reading "longer" are
-   conservative readings).
+   conservative readings; with the bias, 1.1-period gap windows of shorter spalls read up
+   to 1.35 x their shift on random structures).
 
 **How a reading decides** (physics.md D4/D5, Rayleigh's quotient). The structure around the
 bearing (shaft bending, housing compliance, masses) takes a share of the modal strain
@@ -46,9 +47,13 @@ three quarters of the shaft mode's strain energy). The longer hypothesis also al
 shift (down to 1.6 x its prediction: beyond that the mode is taken as spurious). A reading
 decides only when it lies within one standard deviation of one hypothesis's range and at
 least one clear of the other's, whose edge already is its most compressed case; a reading
-with less shift than the shorter hypothesis allows decides nothing. Closely spaced
-predictions (the nu209 roller, about 0.86 / 0.82) therefore decide "longer" when the reading
-shows more shift than a compressed shorter spall could, and seldom "shorter". The two
+with less shift than the shorter hypothesis allows decides nothing. The bound is not tight
+the other way: on random structures (heavy shafts on compliant pedestals) shorter spalls read
+up to about 1.35 x their predicted shift (the state-mean model's error, coupling with other
+modes), so "longer" needs a longer hypothesis predicting at least ``MIN_LONG_SHORT_SHIFT``
+(1.5) x the shorter's shift (the 6205: 1.55-1.7). Closely spaced predictions (the nu209
+roller, about 0.86 / 0.82, 1.33 x) therefore decide "shorter" when the reading shows less
+shift than a compressed longer spall, and "longer" only from the rest-window burst. The two
 readings must not lean to opposite sides; the linear-prediction reading counts only when its
 mode is the spectral peak of the long windows (within 8 %).
 
@@ -87,6 +92,10 @@ SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spuriou
 SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
 HYPOTHESIS_POINTS = 7  # fixed-mode frequencies per hypothesis across its compression range
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
+# Shorter spalls' readings reached about 1.35 x their predicted log shift on random structures
+# (state-mean model error, mode coupling): a longer hypothesis predicting less than this x the
+# shorter's shift cannot be told from an amplified shorter spall by the frequency ratio.
+MIN_LONG_SHORT_SHIFT = 1.5
 BETWEEN = 'between the two hypotheses'
 
 
@@ -103,7 +112,9 @@ class AliasingOptions:
     ar_orders : tuple of int
         Linear-prediction orders of the joint segment fits (the median over them is used).
     min_cycles : float
-        Shortest gap / rest window, in periods of the mode, for the frequency ratio.
+        Shortest gap / rest window, in periods of the mode, for the frequency ratio read by
+        linear prediction (3: at 2.5-2.8 periods shorter and longer spalls on heavy-shaft
+        structures read 1.3 x and 0.55 x their predicted shift).
     max_cycles : float
         Longest part of each window used, in periods of the rest-state mode (the ringing
         decays into the noise after that).
@@ -122,7 +133,7 @@ class AliasingOptions:
     min_short_cycles : float
         Shortest window of the shorter state, in periods of the slowest hypothesised mode,
         for the fixed-mode fit (a second reading of the ratio; the only one when the windows
-        are under ``min_cycles``).
+        are under ``min_cycles``) when its reading leans with the fit's bias.
     min_short_cycles_against_bias : float
         The same for a fixed-mode reading that leans against the fit's bias in windows under
         a period (the quasi-static step lowers the short state's fitted frequency): short gap
@@ -152,14 +163,14 @@ class AliasingOptions:
 
     mode_band_hz: tuple = (150.0, 5000.0)
     ar_orders: tuple = (4, 5, 6, 8, 10)
-    min_cycles: float = 2.5
+    min_cycles: float = 3.0
     max_cycles: float = 8.0
     min_passes: int = 8
     defect_angle_rad: float = None
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3
     model_spread: float = 0.05
-    min_short_cycles: float = 1.0
+    min_short_cycles: float = 1.5
     min_short_cycles_against_bias: float = 0.5
     min_short_t: float = 3.0
     compression_range: tuple = (0.75, 1.05)
@@ -955,6 +966,8 @@ def _range_vote(reading, log_ratios, sd, options):
     A reading with less shift than the shorter hypothesis's most compressed case decides
     nothing: the structure then compresses more than assumed, and a longer spall compressed
     further by it reads the same (a compliant pedestal gave a longer spall c = 0.4).
+    "Longer" is never decided when the longer prediction is under ``MIN_LONG_SHORT_SHIFT`` x
+    the shorter's log shift: shorter spalls read up to ~1.35 x theirs on random structures.
     """
     lr_s, lr_l = log_ratios
     if not (math.isfinite(reading) and math.isfinite(sd)):
@@ -978,6 +991,9 @@ def _range_vote(reading, log_ratios, sd, options):
     clearance = d_long if lean > 0 else d_short
     if min(d_short, d_long) > sd or clearance < sd:
         return None, lean, BETWEEN
+    if lean < 0 and lr_l > MIN_LONG_SHORT_SHIFT * lr_s:
+        return None, lean, (f'the longer hypothesis predicts under {MIN_LONG_SHORT_SHIFT:g} x '
+                            f'the shorter spall shift (closely spaced predictions)')
     return lean * min(3.0, 0.6 + clearance / sd), lean, ''
 
 

@@ -3,7 +3,7 @@
 import math
 
 from bearing_health.aliasing import (_combine_readings, _range_vote, AliasingDecision,
-                                     AliasingOptions, decide_aliasing,
+                                     AliasingOptions, decide_aliasing, MIN_LONG_SHORT_SHIFT,
                                      predicted_frequency_ratios)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
@@ -167,7 +167,7 @@ def test_too_short_windows_are_undetermined(cases):
     (10.0, 1800.0, 2000.0, False), (60.0, 3000.0, 1000.0, True)])
 def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n, expected):
     # The shorter stiffness state lasts about two periods of its mode, too short for linear
-    # prediction (min_cycles 2.5); 10 dB noise; the burst switched off: the decision must come
+    # prediction (min_cycles 3); 10 dB noise; the burst switched off: the decision must come
     # from the frequency ratio read by fixed-frequency damped-mode fits of the short windows
     # (physics.md D4/D5).
     case = Case(B6205, length_deg, rpm, load_n, snr_db=10.0, seed=4)
@@ -177,6 +177,12 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n
     assert decision.beyond_one_spacing is expected, decision.reason
     assert 'fixed-mode' in ev['decided_by']
     assert decision.confidence >= 0.75
+    # Just above the reading's cycles only a reading against the fit's bias (the shorter spall
+    # from short gap windows) still decides; one with the bias needs min_short_cycles (1.5:
+    # with the bias, 1.1-period gap windows of shorter spalls read 1.35 x their shift).
+    raised = case.decide(burst_threshold=1e6,
+                         min_short_cycles=ev['short_window_cycles'] + 0.05)
+    assert raised.beyond_one_spacing is (None if expected else False), raised.reason
     # The freely fitted ratio sits nearer the true hypothesis's prediction.
     free = math.log(ev['short_window_ratio_measured'])
     near_long = abs(free - math.log(ev['freq_ratio_long'])) < abs(
@@ -205,7 +211,7 @@ def test_windows_under_a_period_decide_only_against_the_fit_bias():
     assert ev['short_window_ratio_measured'] < math.sqrt(ev['freq_ratio_short']
                                                          * ev['freq_ratio_long'])
     assert decision.beyond_one_spacing is None
-    assert 'under 1 cycles' in decision.reason
+    assert f'under {AliasingOptions().min_short_cycles:g} cycles' in decision.reason
 
 
 SHIFTS_MS = [(0.15, 0.06), (-0.15, 0.06), (0.0, -0.06)]
@@ -244,12 +250,11 @@ def test_compression_model_is_one_sided():
     assert score(0.5 * (c_lo * lr[1] + 1.05 * lr[0])) is None
     assert score(0.5 * lr[0]) is None
     # Closely spaced predictions (the nu209: ln 0.857 / ln 0.816): a reading at the shorter
-    # one is also a compressed longer one, so it decides nothing; one at the longer decides.
+    # one is also a compressed longer one, so it decides nothing ...
     close = (math.log(0.857), math.log(0.816))
     assert _range_vote(close[0], close, sd, opt)[0] is None
     # ... and leans to the nearer prediction (both ranges hold it).
     assert _range_vote(close[0], close, sd, opt)[1] > 0.0
-    assert _range_vote(1.1 * close[1], close, sd, opt)[0] < 0.0
     # A reading that scatters by more than the whole separation resolves neither, wherever
     # it falls (it may still lean).
     wide = 1.2 * (close[0] - close[1])
@@ -257,28 +262,52 @@ def test_compression_model_is_one_sided():
     assert _range_vote(1.1 * close[1], close, wide, opt)[1] < 0.0
 
 
+@pytest.mark.parametrize('long_over_short, decides', [
+    (0.97 * MIN_LONG_SHORT_SHIFT, False), (1.03 * MIN_LONG_SHORT_SHIFT, True)])
+def test_longer_needs_a_prediction_beyond_an_amplified_shorter_spall(long_over_short, decides):
+    # Shorter spalls on random structures read up to ~1.35 x their predicted log shift (heavy
+    # shafts, compliant pedestals): a longer hypothesis predicting less than
+    # MIN_LONG_SHORT_SHIFT x the shorter's shift (the nu209 predicts ~1.33 x) cannot be
+    # concluded from the ratio, even at its own prediction; the shorter one still can be.
+    opt = AliasingOptions()
+    lr_s = math.log(0.80)
+    lr = (lr_s, long_over_short * lr_s)
+    vote = _range_vote(lr[1], lr, 0.005, opt)
+    assert vote[1] < 0.0
+    assert (vote[0] is not None and vote[0] < 0.0) is decides
+    if not decides:
+        assert 'closely spaced' in vote[2]
+    # A reading at the shorter prediction decides "shorter" either way when clear of the
+    # compressed longer range.
+    assert _range_vote(lr_s, (lr_s, 1.7 * lr_s), 0.005, opt)[0] > 0.0
+
+
 def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # With no linear-prediction reading, the fixed-mode fit decides "longer" only from at
     # least the longer prediction's shift: between the predictions only the compression
-    # bound would exclude the shorter spall (nu209-like close predictions).
+    # bound would exclude the shorter spall.
     opt = AliasingOptions()
-    close = (math.log(0.857), math.log(0.817))
-    between = (math.log(0.830), 0.002, False)
-    beyond = (math.log(0.805), 0.002, False)
-    assert _combine_readings(None, between, 'fit', '', close, opt)[0] is None
-    assert _combine_readings(None, beyond, 'fit', '', close, opt)[0] < 0.0
+    wide = (math.log(0.80), math.log(0.69))
+    between = (math.log(0.72), 0.002, False)
+    beyond = (math.log(0.68), 0.002, False)
+    assert _combine_readings(None, between, 'fit', '', wide, opt)[0] is None
+    assert _combine_readings(None, beyond, 'fit', '', wide, opt)[0] < 0.0
     # A linear-prediction reading that leans the other way blocks the fit's decision.
-    lp_short = _range_vote(math.log(0.852), close, 0.022, opt)
+    lp_short = _range_vote(math.log(0.79), wide, 0.022, opt)
     assert lp_short[1] > 0.0
-    assert _combine_readings(lp_short, between, 'fit', '', close, opt)[0] is None
-    # So does one between such close predictions that leans the same way: it checks nothing.
+    assert _combine_readings(lp_short, beyond, 'fit', '', wide, opt)[0] is None
+    # Closely spaced predictions (nu209-like): the fit's reading decides no "longer" at all,
+    # beyond the longer prediction or between (the ratio cannot tell a longer spall from an
+    # amplified shorter one there).
+    close = (math.log(0.857), math.log(0.817))
     lp_between = _range_vote(math.log(0.840), close, 0.043, opt)
     assert lp_between[0] is None and lp_between[1] < 0.0
-    assert _combine_readings(lp_between, between, 'fit', '', close, opt)[0] is None
-    assert _combine_readings(lp_between, beyond, 'fit', '', close, opt)[0] < 0.0
+    for reading in (math.log(0.830), math.log(0.805)):
+        free = (reading, 0.002, False)
+        assert _combine_readings(lp_between, free, 'fit', '', close, opt)[0] is None
+        assert _combine_readings(None, free, 'fit', '', close, opt)[0] is None
     # Linear prediction on windows too short to decide, leaning nowhere: the fixed-mode
     # reading needs that lean unless it reads against the bias the two share.
-    wide = (math.log(0.80), math.log(0.69))
     no_lean = (None, 0.0, 'too short')
     short_read = (math.log(0.80), 0.002)
     for against, decided in ((True, True), (False, False)):
