@@ -225,7 +225,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
     decisions = []
     for band in (kurt.band_hz, None):
-        env = np.abs(sig.analytic_band_rfft(spectrum, whitened.size, fs, band)) ** 2
+        env = sig.squared_envelope_rfft(spectrum, whitened.size, fs, band)
         freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
                                            threshold_db=opt.detection_threshold_db), band))
@@ -393,7 +393,7 @@ def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, res
     the speed gave the wrong fault type or none. A healthy bearing's varying compliance
     makes a ball-pass comb too. So only the strongest comb and its three readings are said.
     """
-    env = np.abs(sig.analytic_band_rfft(spectrum, whitened.size, fs, kurt.band_hz)) ** 2
+    env = sig.squared_envelope_rfft(spectrum, whitened.size, fs, kurt.band_hz)
     freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
     f0, score = sig.comb_fundamental_hz(amp, freqs[1] - freqs[0], 2.0, max_env_hz / 4.0)
     ratios = fault_frequencies(bearing, 1.0)

@@ -385,8 +385,7 @@ def _kernel_lead(kernel, fraction):
 
 def _band_kernel(size, fs_hz, band_hz, taper=0.25):
     """Return the band kernel's squared envelope (peak 1 at index ``size // 2``)."""
-    kernel = np.abs(sig.analytic_band_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz,
-                                           taper)) ** 2
+    kernel = sig.squared_envelope_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz, taper)
     kernel = np.roll(kernel, size // 2)
     if not kernel[size // 2] > 0.0:
         raise SignalError(f'empty event band {band_hz[0]:.0f}-{band_hz[1]:.0f} Hz at '
@@ -677,8 +676,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     pivot_s = opt.pivot_s if opt.pivot_s else 3e-4
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
     if impact_envelope is None:
-        impact_envelope = np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, impact_band_hz,
-                                                        0.25)) ** 2
+        impact_envelope = sig.squared_envelope_rfft(spectrum, n, fs_hz, impact_band_hz, 0.25)
     e_hi = _smooth(impact_envelope, smooth_n)
     # The de-stress lasts about pivot_s: its response lies below ~2 / pivot_s, and below the
     # impact band (physics.md B: step-like, low frequency).
@@ -696,8 +694,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     timing_band = (max(low_top, centre - 0.5 * width), min(0.5 * fs_hz, centre + 0.5 * width))
     if timing_band[1] - timing_band[0] < 0.5 * width:
         timing_band = (low_top, 0.5 * fs_hz)
-    e_t = _smooth(np.abs(sig.analytic_band_rfft(spectrum, n, fs_hz, timing_band,
-                                                0.25)) ** 2, smooth_n)
+    e_t = _smooth(sig.squared_envelope_rfft(spectrum, n, fs_hz, timing_band, 0.25), smooth_n)
     impacts = locate_impacts(e_hi, fs_hz, period_s, opt.pass_tolerance)
     if impacts.size < opt.min_passes:
         raise SignalError(f'found {impacts.size} impacts (expected about {expected}): '

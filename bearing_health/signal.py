@@ -214,24 +214,6 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
 
 # --- envelopes ------------------------------------------------------------------------------
 
-def analytic_band(x, fs_hz, band_hz=None, spectrum=None):
-    """
-    Return the complex analytic signal of ``x`` restricted to ``band_hz`` at the full rate.
-
-    Built as the inverse FFT of the one-sided spectrum inside the band (Randall, "Modern
-    envelope analysis"); ``band_hz=None`` keeps all positive frequencies.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    if spectrum is None:
-        spectrum = sp_fft.fft(x - x.mean())
-    freqs = sp_fft.fftfreq(n, 1.0 / fs_hz)
-    lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
-    mask = (freqs > max(lo, 0.0)) & (freqs <= hi)
-    one_sided = np.where(mask, 2.0 * spectrum, 0.0)
-    return sp_fft.ifft(one_sided)
-
-
 def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     """
     Return the complex analytic signal (length ``n``) of the band ``band_hz`` from an rfft.
@@ -258,9 +240,15 @@ def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     return sp_fft.ifft(full)
 
 
+def squared_envelope_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
+    """Squared envelope |analytic band signal|^2 from an rfft (:func:`analytic_band_rfft`)."""
+    return np.abs(analytic_band_rfft(spectrum, n, fs_hz, band_hz, taper)) ** 2
+
+
 def squared_envelope(x, fs_hz, band_hz=None):
-    """Squared envelope |analytic band signal|^2 of ``x`` at the full sample rate."""
-    return np.abs(analytic_band(x, fs_hz, band_hz)) ** 2
+    """Squared envelope |analytic band signal|^2 of ``x`` (mean removed) at the full rate."""
+    x = np.asarray(x, dtype=np.float64)
+    return squared_envelope_rfft(sp_fft.rfft(x - x.mean()), x.size, fs_hz, band_hz)
 
 
 @functools.lru_cache(maxsize=8)
