@@ -80,7 +80,7 @@ def add_recording_arguments(parser):
     parser.add_argument('--bearing', default=None,
                         help="bearing preset (6205, 6203, nu209); default: the file's, else 6205")
     parser.add_argument('--rpm', type=number(0, 120000, low_inclusive=False), default=None,
-                        help="shaft speed, rpm (default: the file's, else estimated)")
+                        help="shaft speed, rpm (default: the file's; without one, no fault type)")
     parser.add_argument('--load-n', type=number(0, 1e7, low_inclusive=False), default=None,
                         help="radial load, newtons (default: the file's, else 1000 N assumed)")
     parser.add_argument('--fs', type=number(0, 1e8, low_inclusive=False), default=None,

@@ -1,8 +1,8 @@
 """
 Outer-race defect detection and size estimation from one vibration recording.
 
-``estimate_recording`` chains the plain steps of physics.md C: signal checks, shaft speed,
-AR pre-whitening, kurtogram band, squared-envelope spectrum, fault-family decision
+``estimate_recording`` chains the plain steps of physics.md C: signal checks, the given shaft
+speed, AR pre-whitening, kurtogram band, squared-envelope spectrum, fault-family decision
 (:mod:`bearing_health.detection`), per-pass entry/exit events (:mod:`bearing_health.events`),
 baseline and path-corrected size with uncertainty and the one-spacing aliasing decision
 (:mod:`bearing_health.sizing`). It never raises on a bad signal: the result says
@@ -155,8 +155,9 @@ def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, **op
     bearing : BearingGeometry, optional
         Overrides ``recording.bearing`` (default: the 6205 preset, said in ``message``).
     shaft_hz : float, optional
-        Shaft speed, hertz; overrides the recording's. Estimated from the signal when neither
-        gives it. The fault lines are searched within +-``speed_tolerance`` of it.
+        Shaft speed, hertz; overrides the recording's. The fault lines are searched within
+        +-``speed_tolerance`` of it. When neither gives it, no fault type is decided (the
+        result says the envelope's strongest comb and its readings, :func:`_without_speed`).
     load_n : float, optional
         Radial load, newtons, for the path correction; overrides the recording's (default
         ``default_load_n``, said in ``message``).
