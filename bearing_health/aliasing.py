@@ -67,6 +67,7 @@ from dataclasses import dataclass, replace
 import functools
 import math
 from statistics import median
+from typing import NamedTuple
 
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
 from bearing_health.defect import OuterRaceDefect
@@ -96,7 +97,6 @@ SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 # (state-mean model error, mode coupling): a longer hypothesis predicting less than this x the
 # shorter's shift cannot be told from an amplified shorter spall by the frequency ratio.
 MIN_LONG_SHORT_SHIFT = 1.5
-BETWEEN = 'between the two hypotheses'
 
 
 @dataclass(frozen=True)
@@ -397,6 +397,9 @@ def _filtfilt(filt, x):
     Zero-phase filtering, as ``scipy.signal.sosfiltfilt`` (odd padding, default length).
 
     ``filt`` is ``(sos, zi)`` from :func:`_band_sos`: the initial state is computed once.
+    scipy's function takes no initial state and solves ``sosfilt_zi`` on every call (~0.5 ms,
+    ~0.9 ms a call in all on the 51.2 kHz bench, two calls per decision), so its padding and
+    two passes are repeated here; the results are the same to round-off (tested).
     """
     sos, zi = filt
     ntaps = 2 * sos.shape[0] + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
@@ -412,26 +415,22 @@ def _low_band(x, fs_hz, band_hz):
     """
     Return ``(y, fd, (y_fine, f_fine, top_fine_hz))``: the shaft-mode band, and a wider one.
 
-    ``y`` has about 2.5 samples per period of the band's top edge (linear prediction). The
-    fixed-mode fits want the mode well inside the pass band, so ``y_fine`` reaches
-    ``FINE_BAND_FACTOR`` x higher (at most 0.4 fs), at about 2.5 samples per its top period.
+    The fixed-mode fits want the mode well inside the pass band, so ``y_fine`` reaches
+    ``FINE_BAND_FACTOR`` x higher than the mode band's top (at most 0.4 fs), at about 2.5
+    samples per period of its top edge. ``y`` (linear prediction) is low-passed at the mode
+    band's top from ``y_fine`` (which already has the high-pass edge) and decimated by a whole
+    step to about 2.5 samples per period of that top: one way at every sample rate, half the
+    filtering work of two band-passes at the full rate.
     """
     top = min(band_hz[1], 0.4 * fs_hz)
-    q = max(1, int(fs_hz // (2.5 * top)))
-    top_fine = min(FINE_BAND_FACTOR * top, 0.4 * fs_hz)
+    top_fine = max(min(FINE_BAND_FACTOR * top, 0.4 * fs_hz), top)
     q_fine = max(1, int(fs_hz // (2.5 * top_fine)))
-    if top_fine <= top or q % q_fine:
-        low = _filtfilt(_band_sos(float(fs_hz), float(top)), x)
-        fine = low if top_fine <= top else _filtfilt(_band_sos(float(fs_hz), float(top_fine)), x)
-        return (np.ascontiguousarray(low[::q]), fs_hz / q,
-                (np.ascontiguousarray(fine[::q_fine]), fs_hz / q_fine, top_fine))
-    # The wide band first, then the narrow one from it at the wide band's rate (a low-pass
-    # at ``top``; the wide band already has the high-pass edge): half the filtering work.
     fine = np.ascontiguousarray(_filtfilt(_band_sos(float(fs_hz), float(top_fine)), x)[::q_fine])
     f_fine = fs_hz / q_fine
-    low = _filtfilt(_band_sos(f_fine, float(top), low_pass=True), fine)
-    step = q // q_fine
-    return np.ascontiguousarray(low[::step]), fs_hz / q, (fine, f_fine, top_fine)
+    step = max(1, int(f_fine // (2.5 * top)))
+    low = fine if top_fine <= top else _filtfilt(_band_sos(f_fine, float(top), low_pass=True),
+                                                 fine)
+    return np.ascontiguousarray(low[::step]), f_fine / step, (fine, f_fine, top_fine)
 
 
 def _window_bounds(n_samples, fs_hz, windows):
@@ -939,6 +938,21 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     return (free, found['short_window_ratio_log_sd'], against_bias), text
 
 
+class Vote(NamedTuple):
+    """
+    One reading's vote on the frequency ratio (:func:`_range_vote`).
+
+    ``score``: > 0 shorter, < 0 longer (larger = clearer), None undetermined; ``lean``: +1 / -1
+    the side the reading is on, 0 none; ``note``: why it does not decide ('' when it does);
+    ``between``: undecided because it lies between (or inside both of) the hypotheses' ranges.
+    """
+
+    score: object
+    lean: float
+    note: str
+    between: bool = False
+
+
 def _hypothesis_ranges(log_ratios, options):
     """Log-ratio ranges each hypothesis allows: c x its prediction (and more shift, longer)."""
     lr_s, lr_l = log_ratios
@@ -954,7 +968,7 @@ def _range_distances(reading, log_ratios, options):
 
 def _range_vote(reading, log_ratios, sd, options):
     """
-    Return ``(score, lean, note)`` for one reading of the log frequency ratio.
+    Return the :class:`Vote` ``(score, lean, note, between)`` of one log-frequency-ratio reading.
 
     Each hypothesis allows the readings ``c x`` its predicted log ratio, c in
     ``compression_range`` (one-sided, Rayleigh); the longer one also allows more shift, down
@@ -971,7 +985,7 @@ def _range_vote(reading, log_ratios, sd, options):
     """
     lr_s, lr_l = log_ratios
     if not (math.isfinite(reading) and math.isfinite(sd)):
-        return None, 0.0, 'no finite reading or scatter'
+        return Vote(None, 0.0, 'no finite reading or scatter')
     short_range, long_range = _hypothesis_ranges(log_ratios, options)
     d_short, d_long = _range_distances(reading, log_ratios, options)
     lean = 1.0 if d_short < d_long else -1.0
@@ -981,20 +995,20 @@ def _range_vote(reading, log_ratios, sd, options):
         lean = 1.0 if abs(reading - lr_s) < abs(reading - lr_l) else -1.0
     if sd > lr_s - lr_l:
         # Not resolved: the reading scatters by more than the predictions' separation.
-        return None, lean, (f'the reading scatters (log sd {sd:.3f}) by more than the '
-                            f'separation of the predictions')
+        return Vote(None, lean, f'the reading scatters (log sd {sd:.3f}) by more than the '
+                                f'separation of the predictions')
     if reading > short_range[1]:
-        return None, lean, 'less shift than the shorter hypothesis allows'
+        return Vote(None, lean, 'less shift than the shorter hypothesis allows')
     if reading < long_range[0]:
         # Leans long (Rayleigh excludes the shorter one even more) but decides nothing.
-        return None, -1.0, 'more shift than either hypothesis allows (a spurious mode?)'
+        return Vote(None, -1.0, 'more shift than either hypothesis allows (a spurious mode?)')
     clearance = d_long if lean > 0 else d_short
     if min(d_short, d_long) > sd or clearance < sd:
-        return None, lean, BETWEEN
+        return Vote(None, lean, 'between the two hypotheses', between=True)
     if lean < 0 and lr_l > MIN_LONG_SHORT_SHIFT * lr_s:
-        return None, lean, (f'the longer hypothesis predicts under {MIN_LONG_SHORT_SHIFT:g} x '
-                            f'the shorter spall shift (closely spaced predictions)')
-    return lean * min(3.0, 0.6 + clearance / sd), lean, ''
+        return Vote(None, lean, f'the longer hypothesis predicts under {MIN_LONG_SHORT_SHIFT:g} '
+                                f'x the shorter spall shift (closely spaced predictions)')
+    return Vote(lean * min(3.0, 0.6 + clearance / sd), lean, '')
 
 
 def _clear_lean(reading, log_ratios, sd, options):
@@ -1021,13 +1035,12 @@ def _fixed_fit_vote(free, lp_vote, log_ratios, options):
     vote = _range_vote(free[0], log_ratios, sd, options)
     c_lo, c_hi = options.compression_range
     overlap = c_lo * log_ratios[1] > c_hi * log_ratios[0]
-    lp_between = overlap and lp_vote is not None and lp_vote[0] is None and \
-        lp_vote[2] == BETWEEN
+    lp_between = overlap and lp_vote is not None and lp_vote.between
     # A linear-prediction reading that neither decides nor leans checks nothing either.
-    lp_silent = lp_vote is not None and lp_vote[0] is None and lp_vote[1] == 0.0
+    lp_silent = lp_vote is not None and lp_vote.score is None and lp_vote.lean == 0.0
     if (lp_vote is None or lp_silent or lp_between) and \
             log_ratios[1] < free[0] < log_ratios[0]:
-        return None, 0.0, 'between the two predictions, unchecked by linear prediction'
+        return Vote(None, 0.0, 'between the two predictions, unchecked by linear prediction')
     return vote
 
 
@@ -1036,7 +1049,7 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     """
     Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
 
-    ``lp_vote`` is the linear-prediction vote (:func:`_range_vote`) or None, ``free`` the
+    ``lp_vote`` is the linear-prediction :class:`Vote` (:func:`_range_vote`) or None, ``free`` the
     fixed-mode fit's (log ratio, sd, against_bias) or None. Either may decide; if the two
     lean to opposite sides nothing is decided; when both decide the clearer one gives the
     score (they are two reads of one quantity, not independent evidence); the fixed-mode fit
@@ -1050,7 +1063,7 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
         votes.append(('linear prediction', lp_vote, lp_note))
     if free is not None:
         vote = _fixed_fit_vote(free, lp_vote, log_ratios, options)
-        note = f'{short_note}: {vote[2]}' if vote[2] else short_note
+        note = f'{short_note}: {vote.note}' if vote.note else short_note
         votes.append(('fixed-mode fit', vote, note))
     elif short_note:
         lp_note = f'{lp_note}; {short_note}' if lp_note else short_note
@@ -1058,22 +1071,22 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
             votes[0] = (votes[0][0], votes[0][1], lp_note)
     if not votes:
         return None, 'none', lp_note
-    leans = {v[1][1] for v in votes if v[1][1] != 0.0}
+    leans = {vote.lean for _, vote, _ in votes if vote.lean != 0.0}
     note = '; '.join(v[2] for v in votes if v[2])
     if len(leans) > 1:
         return None, 'none', f'the readings of the frequency ratio disagree ({note})'
-    decided = [v for v in votes if v[1][0] is not None]
+    decided = [v for v in votes if v[1].score is not None]
     if not decided:
         return None, 'none', note
     # The too-short linear-prediction windows carry the same quasi-static step: a fixed-mode
     # reading against that bias needs no lean of it, only none the other way (checked above).
     against = free is not None and free[2]
-    if need_support and not against and not (lp_vote is not None and lp_vote[1] != 0.0):
+    if need_support and not against and not (lp_vote is not None and lp_vote.lean != 0.0):
         return None, 'none', (f'{note}; the too-short linear-prediction reading does not '
                               f'clearly lean the same way')
-    best = max(decided, key=lambda v: abs(v[1][0]))
+    best = max(decided, key=lambda v: abs(v[1].score))
     source = best[0] if len(decided) == 1 else f'{best[0]} (both readings agree)'
-    return best[1][0], source, note
+    return best[1].score, source, note
 
 
 # --- feature 2: a burst while no element should be in a short spall ------------------------
@@ -1350,7 +1363,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             # Too short to decide, not to lean: the fixed-mode fit must then find the same
             # side as a clear lean of this reading (one sd nearer one hypothesis's range),
             # since timing errors of the detected events bias fits of windows this short.
-            lp_vote = (None, _clear_lean(lr_m, (lr_s, lr_l), sd_l, opt), freq_note)
+            lp_vote = Vote(None, _clear_lean(lr_m, (lr_s, lr_l), sd_l, opt), freq_note)
             need_support = True
         elif lr_m > 0.5 * lr_s and lr_s < -0.02:
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
@@ -1370,8 +1383,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 _compressed_log_likelihood(lr_m, lr_s, sd_s, opt.compression_range)
                 - _compressed_log_likelihood(lr_m, lr_l, sd_l, opt.compression_range))
             lp_vote = _range_vote(lr_m, (lr_s, lr_l), sd_l, opt)
-            evidence['freq_vote_short'] = float('nan') if lp_vote[0] is None else lp_vote[0]
-            freq_note = lp_vote[2]
+            evidence['freq_vote_short'] = (float('nan') if lp_vote.score is None
+                                           else lp_vote.score)
+            freq_note = lp_vote.note
         if sep >= 0.03:
             # The fixed-mode fit of the shorter state's windows: a second reading of the same
             # ratio, and the only one when the windows are too short for linear prediction.
@@ -1381,12 +1395,12 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 evidence)
             peak = evidence.get('short_window_spectral_peak_hz', float('nan'))
             f_lp = f_rest if short_gap else f_gap
-            if lp_vote is not None and lp_vote[0] is not None and not (
+            if lp_vote is not None and lp_vote.score is not None and not (
                     abs(peak / f_lp - 1.0) <= MODE_AGREEMENT):
                 # Linear prediction paired another mode than the long windows' spectrum
                 # shows: its reading may only lean.
-                lp_vote = (None, lp_vote[1], f'linear-prediction mode {f_lp:.0f} Hz is not '
-                                             f'the spectral peak {peak:.0f} Hz')
+                lp_vote = Vote(None, lp_vote.lean, f'linear-prediction mode {f_lp:.0f} Hz is '
+                                                   f'not the spectral peak {peak:.0f} Hz')
             freq_score, source, freq_note = _combine_readings(
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
 

@@ -2,15 +2,17 @@
 
 import math
 
-from bearing_health.aliasing import (_combine_readings, _range_vote, AliasingDecision,
-                                     AliasingOptions, decide_aliasing, MIN_LONG_SHORT_SHIFT,
-                                     predicted_frequency_ratios)
+from bearing_health.aliasing import (_band_sos, _combine_readings, _filtfilt, _low_band,
+                                     _range_vote, AliasingDecision, AliasingOptions,
+                                     decide_aliasing, MIN_LONG_SHORT_SHIFT,
+                                     predicted_frequency_ratios, Vote)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics import simulate, SimulationParams
 from bearing_health.errors import ParameterError
 import numpy as np
 import pytest
+from scipy import signal as sps
 
 B6205 = preset('6205')
 SPACING = B6205.element_spacing_rad
@@ -301,14 +303,15 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # amplified shorter one there).
     close = (math.log(0.857), math.log(0.817))
     lp_between = _range_vote(math.log(0.840), close, 0.043, opt)
-    assert lp_between[0] is None and lp_between[1] < 0.0
+    assert lp_between.score is None and lp_between.lean < 0.0 and lp_between.between
+    assert not _range_vote(math.log(0.69), wide, 0.02, opt).between
     for reading in (math.log(0.830), math.log(0.805)):
         free = (reading, 0.002, False)
         assert _combine_readings(lp_between, free, 'fit', '', close, opt)[0] is None
         assert _combine_readings(None, free, 'fit', '', close, opt)[0] is None
     # Linear prediction on windows too short to decide, leaning nowhere: the fixed-mode
     # reading needs that lean unless it reads against the bias the two share.
-    no_lean = (None, 0.0, 'too short')
+    no_lean = Vote(None, 0.0, 'too short')
     short_read = (math.log(0.80), 0.002)
     for against, decided in ((True, True), (False, False)):
         score = _combine_readings(no_lean, short_read + (against,), 'fit', '', wide, opt,
@@ -317,6 +320,30 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # Against the bias but between the predictions: unchecked, so it decides nothing.
     inside = (math.log(0.71), 0.002, True)
     assert _combine_readings(no_lean, inside, 'fit', '', wide, opt, need_support=True)[0] is None
+
+
+def test_zero_phase_filter_is_scipys():
+    # _filtfilt is scipy.signal.sosfiltfilt (odd padding, default length) with the initial
+    # state computed once per filter (sosfilt_zi costs ~0.5 ms a call, two calls a decision).
+    x = np.random.default_rng(3).normal(size=5001)
+    for filt in (_band_sos(51200.0, 10000.0), _band_sos(25600.0, 5000.0, low_pass=True)):
+        assert np.allclose(_filtfilt(filt, x), sps.sosfiltfilt(filt[0], x), rtol=0.0,
+                           atol=1e-12)
+
+
+@pytest.mark.parametrize('fs_hz', [12000.0, 40000.0, 48000.0, 51200.0, 64000.0])
+def test_low_band_is_one_filter_chain_at_every_rate(fs_hz):
+    # The mode band is the wide band low-passed and decimated by a whole step: a 1 kHz tone
+    # (inside both pass bands) comes out of both with unit gain and the same samples.
+    t = np.arange(int(fs_hz)) / fs_hz
+    y, fd, (fine, f_fine, top_fine) = _low_band(np.sin(2.0 * np.pi * 1000.0 * t), fs_hz,
+                                                (150.0, 5000.0))
+    step = f_fine / fd
+    assert step == round(step) >= 1
+    assert fd >= 2.5 * min(5000.0, 0.4 * fs_hz) and f_fine >= 2.5 * top_fine
+    mid = slice(y.size // 4, 3 * y.size // 4)
+    assert np.max(np.abs(y[mid])) == pytest.approx(1.0, abs=1e-3)
+    assert np.allclose(y[mid], fine[::int(round(step))][:y.size][mid], atol=1e-3)
 
 
 def test_few_passes_and_bad_signals_are_undetermined(cases):
