@@ -135,3 +135,11 @@ def test_unknown_speed_gives_the_comb_and_its_readings_not_a_guessed_fault(spall
     assert readings['outer_race'] == pytest.approx(60.0 * SHAFT_HZ, rel=0.01)
     assert readings['inner_race'] < readings['ball'] < readings['outer_race']
     assert json.loads(json.dumps(res.to_dict()))['level'] == 'WARN'
+
+
+def test_cli_summary_without_a_speed_says_so(tmp_path, spall, capsys):
+    path = tmp_path / 'no_speed.npz'
+    Recording(signal=spall.signal, fs_hz=spall.fs_hz).save_npz(path)
+    assert main(['estimate', str(path)]) == 0
+    out = capsys.readouterr().out
+    assert 'shaft speed unknown' in out and 'nan' not in out

@@ -1,6 +1,7 @@
 """`bearing-health estimate INPUT`: detect an outer-race defect and estimate its size."""
 
 import json
+import math
 
 from bearing_health import sources
 from bearing_health.cli_args import add_recording_arguments, estimate_arguments
@@ -28,7 +29,10 @@ def run(args):
         return 0
     print(f'{args.input}: {result.level}  fault: {result.fault_type}'
           f'{" (confidence %.2f)" % result.detection_confidence if result.fault_detected else ""}')
-    print(f'  shaft {result.shaft_hz:.3f} Hz, BPFO {result.bpfo_hz:.3f} Hz')
+    if math.isfinite(result.shaft_hz):
+        print(f'  shaft {result.shaft_hz:.3f} Hz, BPFO {result.bpfo_hz:.3f} Hz')
+    else:
+        print('  shaft speed unknown')
     if result.fault_type == 'outer_race' and result.passes_used:
         print(f'  defect size {result.defect_size_mm:.3f} +- {result.uncertainty_mm:.3f} mm '
               f'(baseline {result.defect_size_mm_baseline:.3f} mm), '
