@@ -708,8 +708,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if periodic.mean() < 0.6 or contrast < 2.5 * math.log(period_n):
         raise SignalError(f'no clear impact train at the pass period ({100 * periodic.mean():.0f}'
                           f' % periodic intervals, impact contrast {contrast:.1f})')
-    impacts = _onto_high_band_burst(impacts, e_t, period_n,
-                                    int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz)))
+    # How far the timing band's burst may lie from the located impact (the kurtogram band may
+    # peak a little later than the burst in the wider timing band).
+    reach = int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz))
+    impacts = _onto_high_band_burst(impacts, e_t, period_n, reach)
     # Window before each impact: clear of the previous pass's impact (slip included).
     intervals_n = np.diff(impacts)
     single = intervals_n[intervals_n < 1.5 * period_n]
@@ -744,9 +746,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         idx0 = idx0 + shift
     ens_hi = e_t[grid].mean(axis=0)
     i_peak = int(np.searchsorted(offsets, 0))
-    # The main impact in the timing band, near the located one (the kurtogram band may peak a
-    # little later than the burst in the wider timing band).
-    reach = int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz))
+    # The main impact in the timing band, near the located one.
     lo_i = max(0, i_peak - reach)
     i_peak = lo_i + int(np.argmax(ens_hi[lo_i:i_peak + min(reach, post_n) + 1]))
     # The previous pass's burst tail: the ensemble falls from the window's start.

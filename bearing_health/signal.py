@@ -6,7 +6,7 @@ Pipeline of physics.md C1 (Randall & Antoni 2011, MSSP 25; Sawalhi & Randall 200
 AR pre-whitening (linear-prediction residual, order by AIC), spectral-kurtosis band selection
 (Antoni's fast kurtogram, 1/3-binary tree computed in the frequency domain), the squared envelope
 via the inverse FFT of the one-sided band spectrum ("Modern envelope analysis"), the
-squared-envelope spectrum, angular resampling (order tracking) and shaft-speed estimation.
+squared-envelope spectrum, angular resampling (order tracking) and harmonic-comb search.
 Functions take arrays and a sample rate (hertz) and return arrays; no hidden state.
 """
 
@@ -347,20 +347,3 @@ def comb_fundamental_hz(amplitude, df_hz, low_hz, high_hz, n_harmonics=4):
         scores += np.where(ok, local, 0.0) / n_harmonics
     best = int(np.argmax(scores))
     return float(candidates[best]), float(20.0 * scores[best])
-
-
-def estimate_shaft_hz(x, fs_hz, nominal_hz, search_fraction=0.05, n_harmonics=4):
-    """
-    Refine a nominal shaft speed (hertz) from the 1x..n x harmonics in the raw spectrum.
-
-    The search is limited to +-``search_fraction`` around ``nominal_hz``: without a nominal
-    speed, the strongest comb of a faulty bearing's raw spectrum is often a fault family (or
-    one of its subharmonics), not the shaft (:func:`comb_fundamental_hz`). Returns
-    ``(shaft_hz, score_db)``.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    amp = np.abs(sp_fft.rfft((x - x.mean()) * hann_window(n)))
-    shaft_hz, score = comb_fundamental_hz(amp, fs_hz / n, nominal_hz * (1 - search_fraction),
-                                          nominal_hz * (1 + search_fraction), n_harmonics)
-    return (nominal_hz, 0.0) if not math.isfinite(shaft_hz) else (shaft_hz, score)

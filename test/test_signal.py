@@ -69,18 +69,6 @@ def test_squared_envelope_of_modulated_carrier():
     assert abs(freqs[np.argmax(amp)] - 37.0) < 1.0
 
 
-def test_shaft_speed_from_harmonics():
-    fs = 5000.0
-    t = np.arange(int(10 * fs)) / fs
-    f0 = 29.37
-    rng = np.random.default_rng(3)
-    x = sum(np.cos(2 * math.pi * k * f0 * t + k) / k for k in range(1, 5))
-    x = x + rng.normal(0, 1.0, t.size)
-    est, score = sig.estimate_shaft_hz(x, fs, nominal_hz=30.0)
-    assert abs(est - f0) < 0.05
-    assert score > 3.0
-
-
 def test_angular_resample_makes_a_chirp_periodic_in_angle():
     fs = 10000.0
     t = np.arange(20000) / fs
