@@ -85,7 +85,9 @@ N_BLOCKS = 5
 MAX_DAMPING = 0.4
 MAX_PAIR_RATIO = 0.95
 MAX_PAIR_DAMPING = 0.25
-MODE_AGREEMENT = 0.08  # linear-prediction mode vs the spectral peak, fraction
+# Linear-prediction mode vs the spectral peak of the long windows, fraction (a pole 7.5 %
+# off the peak paired another mode: a shorter spall read 1.4 x its shift).
+MODE_AGREEMENT = 0.05
 EDGE_FRACTION = 0.92  # linear-prediction modes above this x the band top are not trusted
 FINE_BAND_FACTOR = 2.0  # top of the fixed-mode fits' band / top of the mode band
 FIT_BAND_FRACTION = 0.6  # highest fixed-mode frequency / top of the mode band
@@ -93,6 +95,7 @@ SPURIOUS_FACTOR = 1.6  # more shift than this x the longer prediction: a spuriou
 SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per window
 HYPOTHESIS_POINTS = 7  # fixed-mode frequencies per hypothesis across its compression range
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
+OWN_SHORTER_CYCLES = 2.0  # fixed-mode periods for 'shorter' with own synchronisation
 # Shorter spalls' readings reached about 1.35 x their predicted log shift on random structures
 # (state-mean model error, mode coupling): a longer hypothesis predicting less than this x the
 # shorter's shift cannot be told from an amplified shorter spall by the frequency ratio.
@@ -870,9 +873,8 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     shorter spall, short rest windows the longer one).
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
-    linear-prediction mode. Gates (any failing gives None with the note): at least
-    ``min_short_cycles`` periods in the short windows (``min_short_cycles_against_bias`` for a
-    reading against the fit's bias), the fitted mode explaining at least
+    linear-prediction mode. Gates (any failing gives None with the note): the periods in the
+    short windows :func:`_short_window_cycle_limit` asks for, the fitted mode explaining at least
     half the short windows' energy, every block of passes preferring the same hypothesis, a
     block t value of at least ``min_short_t``, and the free best ratio inside (or next to)
     the preferred hypothesis's range.
@@ -917,16 +919,10 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     mid = 0.5 * (log_ratios[0] + log_ratios[1])
     cycles = found['short_window_cycles']
     against_bias = (free > mid) if gap_is_short else (free < mid)
-    if cycles < options.min_short_cycles:
-        # Under a period the fit, which has no offset term, takes the quasi-static step of the
-        # stiffness change (the shaft settling to its new sag, physics.md D5 (i)) for a flatter,
-        # lower-frequency mode: the short state's frequency reads low. A reading that leans
-        # against that bias (short gap windows reading the shorter spall, short rest windows
-        # the longer one) may decide from ``min_short_cycles_against_bias`` periods.
-        if not (against_bias and cycles >= options.min_short_cycles_against_bias):
-            limit = options.min_short_cycles_against_bias if against_bias else \
-                options.min_short_cycles
-            return None, f'{text}: under {limit:g} cycles'
+    limit = _short_window_cycle_limit(against_bias, free > mid, margin_s > 0.0, options)
+    if cycles < limit:
+        return None, f'{text}: under {limit:g} cycles' + (
+            ' (own synchronisation)' if limit == OWN_SHORTER_CYCLES else '')
     if found['short_window_explained'] < 0.5:
         return None, f'{text}: the mode explains under half of the windows energy'
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
@@ -951,6 +947,31 @@ class Vote(NamedTuple):
     lean: float
     note: str
     between: bool = False
+
+
+def _short_window_cycle_limit(against_bias, reads_shorter, own_timing, options):
+    """
+    Return the fewest periods per short window for a fixed-mode reading to count.
+
+    Under ``min_short_cycles`` the fit, which has no offset term, takes the quasi-static step
+    of the stiffness change (the shaft settling to its new sag, physics.md D5 (i)) for a
+    flatter, lower-frequency mode: the short state's frequency reads low. A reading that leans
+    against that bias (short gap windows reading the shorter spall, short rest windows the
+    longer one) may decide from ``min_short_cycles_against_bias`` periods. Own
+    synchronisation (``own_timing``) is coarser: windows that take in samples of the other
+    state read less shift in either state (a gap window's mode reads high, a rest window's
+    low), so there a reading of the shorter spall is no conservative reading and needs
+    ``OWN_SHORTER_CYCLES`` (under it, longer spalls on heavy-shaft structures read 0.6 x
+    their shift from 1.1-1.9 periods).
+    """
+    if own_timing and reads_shorter:
+        return max(OWN_SHORTER_CYCLES, options.min_short_cycles)
+    return options.min_short_cycles_against_bias if against_bias else options.min_short_cycles
+
+
+def _same_mode(f_lp_hz, peak_hz):
+    """Whether a linear-prediction mode is the spectral peak (within ``MODE_AGREEMENT``)."""
+    return abs(peak_hz / f_lp_hz - 1.0) <= MODE_AGREEMENT
 
 
 def _hypothesis_ranges(log_ratios, options):
@@ -1395,8 +1416,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 evidence)
             peak = evidence.get('short_window_spectral_peak_hz', float('nan'))
             f_lp = f_rest if short_gap else f_gap
-            if lp_vote is not None and lp_vote.score is not None and not (
-                    abs(peak / f_lp - 1.0) <= MODE_AGREEMENT):
+            if lp_vote is not None and lp_vote.score is not None and not _same_mode(f_lp, peak):
                 # Linear prediction paired another mode than the long windows' spectrum
                 # shows: its reading may only lean.
                 lp_vote = Vote(None, lp_vote.lean, f'linear-prediction mode {f_lp:.0f} Hz is '

@@ -3,8 +3,9 @@
 import math
 
 from bearing_health.aliasing import (_band_sos, _combine_readings, _filtfilt, _low_band,
-                                     _range_vote, AliasingDecision, AliasingOptions,
-                                     decide_aliasing, MIN_LONG_SHORT_SHIFT,
+                                     _range_vote, _same_mode, _short_window_cycle_limit,
+                                     AliasingDecision, AliasingOptions, decide_aliasing,
+                                     MIN_LONG_SHORT_SHIFT, MODE_AGREEMENT, OWN_SHORTER_CYCLES,
                                      predicted_frequency_ratios, Vote)
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
@@ -320,6 +321,32 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # Against the bias but between the predictions: unchecked, so it decides nothing.
     inside = (math.log(0.71), 0.002, True)
     assert _combine_readings(no_lean, inside, 'fit', '', wide, opt, need_support=True)[0] is None
+
+
+@pytest.mark.parametrize('against, shorter, own, limit', [
+    (True, True, False, 'min_short_cycles_against_bias'),   # gap windows reading shorter
+    (True, False, False, 'min_short_cycles_against_bias'),  # rest windows reading longer
+    (False, False, False, 'min_short_cycles'),              # gap windows reading longer
+    (False, True, False, 'min_short_cycles'),               # rest windows reading shorter
+    (True, True, True, 'own'), (False, True, True, 'own'),
+    (True, False, True, 'min_short_cycles_against_bias'),
+    (False, False, True, 'min_short_cycles')])
+def test_fixed_mode_cycle_limits(against, shorter, own, limit):
+    # Against its bias a fixed-mode reading may decide from half a period; with it from 1.5;
+    # with own synchronisation the windows mix in the other state (less shift either way), so
+    # a reading of the shorter spall needs OWN_SHORTER_CYCLES however it leans.
+    opt = AliasingOptions()
+    expected = OWN_SHORTER_CYCLES if limit == 'own' else getattr(opt, limit)
+    assert _short_window_cycle_limit(against, shorter, own, opt) == expected
+    assert opt.min_short_cycles_against_bias < opt.min_short_cycles <= OWN_SHORTER_CYCLES
+
+
+def test_linear_prediction_mode_must_be_the_spectral_peak():
+    # Both sides of the agreement: a pole 7.5 % off the long windows' peak paired another mode.
+    assert _same_mode(1000.0, 1000.0 * (1.0 + 0.9 * MODE_AGREEMENT))
+    assert _same_mode(1000.0, 1000.0 * (1.0 - 0.9 * MODE_AGREEMENT))
+    assert not _same_mode(1000.0, 1000.0 * (1.0 + 1.1 * MODE_AGREEMENT))
+    assert not _same_mode(1967.0, 1819.0)
 
 
 def test_zero_phase_filter_is_scipys():
