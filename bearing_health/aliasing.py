@@ -927,6 +927,7 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
         return None, f'{text}: the mode explains under half of the windows energy'
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
             options.min_short_t:
+        evidence['short_window_inconsistent'] = 1.0
         return None, f'{text}: not consistent over the pass blocks'
     # The residual comparison and the free best fit must agree on the side.
     if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
@@ -972,6 +973,27 @@ def _short_window_cycle_limit(against_bias, reads_shorter, own_timing, options):
 def _same_mode(f_lp_hz, peak_hz):
     """Whether a linear-prediction mode is the spectral peak (within ``MODE_AGREEMENT``)."""
     return abs(peak_hz / f_lp_hz - 1.0) <= MODE_AGREEMENT
+
+
+def _checked_lp_vote(lp_vote, f_lp_hz, peak_hz, short_inconsistent):
+    """
+    Return the linear-prediction :class:`Vote`, demoted to a lean when it cannot be checked.
+
+    Its mode must be the long windows' spectral peak (:func:`_same_mode`): otherwise linear
+    prediction paired another mode. And the short state's mode must be steady over the blocks
+    of passes (``short_inconsistent``: the fixed-mode fit of those windows prefers different
+    hypotheses in different blocks, low SNR or a wandering mode; an 8 dB shorter spall read
+    1.19 x its shift): otherwise the reading of the same state may only lean.
+    """
+    if lp_vote is None or lp_vote.score is None:
+        return lp_vote
+    if not _same_mode(f_lp_hz, peak_hz):
+        return Vote(None, lp_vote.lean, f'linear-prediction mode {f_lp_hz:.0f} Hz is not the '
+                                        f'spectral peak {peak_hz:.0f} Hz')
+    if short_inconsistent:
+        return Vote(None, lp_vote.lean, 'the mode of the short windows is not steady over the '
+                                        'pass blocks')
+    return lp_vote
 
 
 def _hypothesis_ranges(log_ratios, options):
@@ -1416,11 +1438,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 evidence)
             peak = evidence.get('short_window_spectral_peak_hz', float('nan'))
             f_lp = f_rest if short_gap else f_gap
-            if lp_vote is not None and lp_vote.score is not None and not _same_mode(f_lp, peak):
-                # Linear prediction paired another mode than the long windows' spectrum
-                # shows: its reading may only lean.
-                lp_vote = Vote(None, lp_vote.lean, f'linear-prediction mode {f_lp:.0f} Hz is '
-                                                   f'not the spectral peak {peak:.0f} Hz')
+            lp_vote = _checked_lp_vote(lp_vote, f_lp, peak,
+                                       bool(evidence.get('short_window_inconsistent')))
             freq_score, source, freq_note = _combine_readings(
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
 

@@ -2,8 +2,9 @@
 
 import math
 
-from bearing_health.aliasing import (_band_sos, _combine_readings, _filtfilt, _low_band,
-                                     _range_vote, _same_mode, _short_window_cycle_limit,
+from bearing_health.aliasing import (_band_sos, _checked_lp_vote, _combine_readings,
+                                     _filtfilt, _low_band, _range_vote, _same_mode,
+                                     _short_window_cycle_limit,
                                      AliasingDecision, AliasingOptions, decide_aliasing,
                                      MIN_LONG_SHORT_SHIFT, MODE_AGREEMENT, OWN_SHORTER_CYCLES,
                                      predicted_frequency_ratios, Vote)
@@ -347,6 +348,20 @@ def test_linear_prediction_mode_must_be_the_spectral_peak():
     assert _same_mode(1000.0, 1000.0 * (1.0 - 0.9 * MODE_AGREEMENT))
     assert not _same_mode(1000.0, 1000.0 * (1.0 + 1.1 * MODE_AGREEMENT))
     assert not _same_mode(1967.0, 1819.0)
+
+
+def test_linear_prediction_decides_only_when_checked():
+    # A deciding reading stays one only on the long windows' spectral peak and with a steady
+    # short-state mode; otherwise it keeps its lean and decides nothing. Leans pass unchanged.
+    vote = Vote(-2.0, -1.0, '')
+    assert _checked_lp_vote(vote, 1000.0, 1010.0, False) == vote
+    for f_lp, inconsistent in ((1000.0 * (1.0 + 2.0 * MODE_AGREEMENT), False),
+                               (1010.0, True)):
+        checked = _checked_lp_vote(vote, f_lp, 1000.0, inconsistent)
+        assert checked.score is None and checked.lean == -1.0 and checked.note
+    lean = Vote(None, 1.0, 'too short')
+    assert _checked_lp_vote(lean, 2000.0, 1000.0, True) == lean
+    assert _checked_lp_vote(None, 1000.0, 1000.0, True) is None
 
 
 def test_zero_phase_filter_is_scipys():
