@@ -8,11 +8,13 @@ decision is made twice: with the simulator's event times (as the estimator hands
 and with the module's own synchronisation. A second, smaller set varies what the decision
 must not depend on (shaft and pedestal masses and stiffness, the measurement point, the
 sensor resonance, spall depth, slip, noise, a spall off the load-zone centre), drawn at
-random with a fixed seed. Prints the decision accuracy (correct over all cases, undetermined
-counting as not correct), the coverage, the wrong decisions, which feature decided, and the
-separation of each feature: the shaft-mode frequency ratio per class read by linear
-prediction and by the fixed-mode fit against its predictions (mean, spread, d'), and how
-often the rest-window burst fires; and the time per decision (wall and CPU, one thread).
+random with a fixed seed, and a third widens those ranges (heavier shafts on softer
+pedestals, shallower spalls, more noise, half on the roller). Prints the decision accuracy
+(correct over all cases, undetermined counting as not correct), the coverage, the wrong
+decisions, which feature decided, and the separation of each feature: the shaft-mode
+frequency ratio per class read by linear prediction and by the fixed-mode fit against its
+predictions (mean, spread, d'), and how often the rest-window burst fires; and the time per
+decision (wall and CPU, one thread).
 """
 
 import itertools
@@ -65,6 +67,42 @@ def _unseen_grid(quick):
                       'depth_m': float(rng.uniform(0.3, 1.0)) * 1e-3,
                       'slip': float(rng.uniform(0.005, 0.02)),
                       'centre_rad': math.radians(float(rng.uniform(-8.0, 8.0))) if k % 5 == 0
+                      else 0.0, 'structure': structure})
+    return cases
+
+
+def _wide_grid(quick):
+    """
+    Random cases over wider structures than ``_unseen_grid`` (fixed seed, half on the nu209).
+
+    Heavier shafts (to 3 kg) on softer or heavier pedestals (2e7-5e8 N/m, 2-20 kg), 0.2-1.2 mm
+    deep spalls, 8-28 dB, 400-3600 rpm, up to 10 kN on the roller: where a pedestal mode near
+    the shaft mode compresses (or mode coupling amplifies) the frequency shift beyond what the
+    decision assumes, so its wrong count is the honest one.
+    """
+    rng = np.random.default_rng(1515)
+    cases = []
+    for k in range(8 if quick else 32):
+        name = 'nu209' if k % 2 else '6205'
+        phi_deg = math.degrees(preset(name).element_spacing_rad)
+        frac = rng.uniform(0.25, 0.88) if (k // 2) % 2 else rng.uniform(1.12, 1.85)
+        structure = {}
+        if k % 3 == 1:
+            structure = {'shaft_mass_kg': float(rng.uniform(0.6, 3.0)),
+                         'pedestal_mass_kg': float(rng.uniform(2.0, 20.0)),
+                         'pedestal_stiffness_n_per_m': float(np.exp(rng.uniform(
+                             math.log(2e7), math.log(5e8))))}
+        elif k % 3 == 2:
+            structure = {'measurement_point': 'pedestal',
+                         'resonator_stiffness_n_per_m': float(rng.uniform(1.5e9, 1e10))}
+        cases.append({'name': name, 'length_deg': frac * phi_deg,
+                      'rpm': float(rng.uniform(400.0, 3600.0)),
+                      'load_n': float(np.exp(rng.uniform(math.log(350.0), math.log(
+                          6500.0 if name == '6205' else 10000.0)))),
+                      'snr_db': float(rng.uniform(8.0, 28.0)),
+                      'depth_m': float(rng.uniform(0.2, 1.2)) * 1e-3,
+                      'slip': float(rng.uniform(0.003, 0.025)),
+                      'centre_rad': math.radians(float(rng.uniform(-10.0, 10.0))) if k % 5 == 0
                       else 0.0, 'structure': structure})
     return cases
 
@@ -176,12 +214,15 @@ def run(args):
     quick = getattr(args, 'quick', False)
     grid = _grid(quick)
     unseen = _unseen_grid(quick)
+    wide = _wide_grid(quick)
     by_bearing = {}
     unseen_rows = {}
+    wide_rows = {}
     times = []
     print(f'aliasing decision: {len(grid)} simulated cases (0.5 mm deep spalls, 1 % slip), '
-          f'|L/phi - 1| > 0.1, plus {len(unseen)} on unseen structures')
-    with Progress(len(grid) + len(unseen), 'aliasing grid',
+          f'|L/phi - 1| > 0.1, plus {len(unseen)} on unseen structures and {len(wide)} on '
+          f'wider ones')
+    with Progress(len(grid) + len(unseen) + len(wide), 'aliasing grid',
                   getattr(args, 'quiet', False)) as progress:
         for seed, (name, length_deg, rpm, load_n, snr_db) in enumerate(grid):
             bearing, rec = _simulate(name, length_deg, rpm, load_n, snr_db, seed + 1)
@@ -192,24 +233,34 @@ def run(args):
                 by_bearing.setdefault((name, key), []).append(_row(bearing, length_deg,
                                                                    decision))
             progress.update(1)
-        for k, case in enumerate(unseen):
-            bearing, rec = _simulate(case['name'], case['length_deg'], case['rpm'],
-                                     case['load_n'], case['snr_db'], 9000 + k,
-                                     depth_m=case['depth_m'], slip=case['slip'],
-                                     centre_rad=case['centre_rad'],
-                                     structure=case['structure'])
-            for key, events in (('events', True), ('own', False)):
-                decision, seconds = _decide(bearing, rec, case['rpm'], case['load_n'], events)
-                times.append(seconds)
-                unseen_rows.setdefault((case['name'], key), []).append(
-                    _row(bearing, case['length_deg'], decision))
-            progress.update(1)
+        for cases, rows, base in ((unseen, unseen_rows, 9000), (wide, wide_rows, 9500)):
+            for k, case in enumerate(cases):
+                bearing, rec = _simulate(case['name'], case['length_deg'], case['rpm'],
+                                         case['load_n'], case['snr_db'], base + k,
+                                         depth_m=case['depth_m'], slip=case['slip'],
+                                         centre_rad=case['centre_rad'],
+                                         structure=case['structure'])
+                if not 0.0 < _gap_rad(bearing, case['rpm'], rec.truth) < \
+                        bearing.element_spacing_rad:
+                    progress.update(1)
+                    continue  # the entry-exit gap itself reaches one spacing: no decision
+                for key, events in (('events', True), ('own', False)):
+                    decision, seconds = _decide(bearing, rec, case['rpm'], case['load_n'],
+                                                events)
+                    times.append(seconds)
+                    rows.setdefault((case['name'], key), []).append(
+                        _row(bearing, case['length_deg'], decision))
+                progress.update(1)
     print('decision accuracy (undetermined counts as not correct):')
     for (name, key), group in sorted(by_bearing.items()):
         _summary(_label(name, key), group)
     print('  unseen structures (random masses, stiffness, measurement point, depth, slip, '
           'noise, centre):')
     for (name, key), group in sorted(unseen_rows.items()):
+        _summary(_label(name, key), group)
+    print('  wider structures (heavier shafts, softer pedestals, 0.2-1.2 mm, 8-28 dB, '
+          '400-3600 rpm):')
+    for (name, key), group in sorted(wide_rows.items()):
         _summary(_label(name, key), group)
     for (name, key), group in sorted(by_bearing.items()):
         if key == 'events':
