@@ -50,10 +50,11 @@ least one clear of the other's, whose edge already is its most compressed case; 
 with less shift than the shorter hypothesis allows decides nothing. The bound is not tight
 the other way: on random structures (heavy shafts on compliant pedestals) shorter spalls read
 up to about 1.35 x their predicted shift (the state-mean model's error, coupling with other
-modes), so "longer" needs a longer hypothesis predicting at least ``MIN_LONG_SHORT_SHIFT``
-(1.5) x the shorter's shift (the 6205: 1.55-1.7). Closely spaced predictions (the nu209
-roller, about 0.86 / 0.82, 1.33 x) therefore decide "shorter" when the reading shows less
-shift than a compressed longer spall, and "longer" only from the rest-window burst. The two
+modes), and longer ones down to about 0.56 x theirs (a pedestal mode below the shaft mode
+takes strain energy; a three-mass model of such a structure gives the same), so the ratio
+decides only when the longer hypothesis predicts at least ``MIN_LONG_SHORT_SHIFT`` (1.5) x
+the shorter's shift (the 6205: 1.55-1.7). Closely spaced predictions (the nu209 roller,
+about 0.86 / 0.82, 1.33 x) therefore decide only from the rest-window burst. The two
 readings must not lean to opposite sides; the linear-prediction reading counts only when its
 mode is the spectral peak of the long windows (within 8 %).
 
@@ -97,8 +98,9 @@ HYPOTHESIS_POINTS = 7  # fixed-mode frequencies per hypothesis across its compre
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 OWN_SHORTER_CYCLES = 2.0  # fixed-mode periods for 'shorter' with own synchronisation
 # Shorter spalls' readings reached about 1.35 x their predicted log shift on random structures
-# (state-mean model error, mode coupling): a longer hypothesis predicting less than this x the
-# shorter's shift cannot be told from an amplified shorter spall by the frequency ratio.
+# (state-mean model error, mode coupling), longer ones 0.56 x (a pedestal mode below the shaft
+# mode): with a longer hypothesis predicting less than this x the shorter's shift the two
+# cannot be told apart by the frequency ratio, either way.
 MIN_LONG_SHORT_SHIFT = 1.5
 
 
@@ -1023,8 +1025,9 @@ def _range_vote(reading, log_ratios, sd, options):
     A reading with less shift than the shorter hypothesis's most compressed case decides
     nothing: the structure then compresses more than assumed, and a longer spall compressed
     further by it reads the same (a compliant pedestal gave a longer spall c = 0.4).
-    "Longer" is never decided when the longer prediction is under ``MIN_LONG_SHORT_SHIFT`` x
-    the shorter's log shift: shorter spalls read up to ~1.35 x theirs on random structures.
+    Nothing is decided when the longer prediction is under ``MIN_LONG_SHORT_SHIFT`` x the
+    shorter's log shift: on random structures shorter spalls read up to ~1.35 x theirs and
+    longer ones down to ~0.56 x, so such predictions cannot be told apart.
     """
     lr_s, lr_l = log_ratios
     if not (math.isfinite(reading) and math.isfinite(sd)):
@@ -1048,7 +1051,7 @@ def _range_vote(reading, log_ratios, sd, options):
     clearance = d_long if lean > 0 else d_short
     if min(d_short, d_long) > sd or clearance < sd:
         return Vote(None, lean, 'between the two hypotheses', between=True)
-    if lean < 0 and lr_l > MIN_LONG_SHORT_SHIFT * lr_s:
+    if lr_l > MIN_LONG_SHORT_SHIFT * lr_s:
         return Vote(None, lean, f'the longer hypothesis predicts under {MIN_LONG_SHORT_SHIFT:g} '
                                 f'x the shorter spall shift (closely spaced predictions)')
     return Vote(lean * min(3.0, 0.6 + clearance / sd), lean, '')

@@ -268,22 +268,22 @@ def test_compression_model_is_one_sided():
 
 @pytest.mark.parametrize('long_over_short, decides', [
     (0.97 * MIN_LONG_SHORT_SHIFT, False), (1.03 * MIN_LONG_SHORT_SHIFT, True)])
-def test_longer_needs_a_prediction_beyond_an_amplified_shorter_spall(long_over_short, decides):
-    # Shorter spalls on random structures read up to ~1.35 x their predicted log shift (heavy
-    # shafts, compliant pedestals): a longer hypothesis predicting less than
-    # MIN_LONG_SHORT_SHIFT x the shorter's shift (the nu209 predicts ~1.33 x) cannot be
-    # concluded from the ratio, even at its own prediction; the shorter one still can be.
+def test_ratio_needs_predictions_beyond_the_structures_spread(long_over_short, decides):
+    # On random structures shorter spalls read up to ~1.35 x their predicted log shift and
+    # longer ones down to ~0.56 x: with a longer hypothesis predicting less than
+    # MIN_LONG_SHORT_SHIFT x the shorter's shift (the nu209 predicts ~1.33 x) neither can be
+    # concluded from the ratio, a reading at the longer prediction nor one with less shift
+    # than a compressed longer spall.
     opt = AliasingOptions()
     lr_s = math.log(0.80)
     lr = (lr_s, long_over_short * lr_s)
-    vote = _range_vote(lr[1], lr, 0.005, opt)
-    assert vote[1] < 0.0
-    assert (vote[0] is not None and vote[0] < 0.0) is decides
+    at_long = _range_vote(lr[1], lr, 0.005, opt)
+    shorter = _range_vote(0.8 * lr_s, lr, 0.005, opt)
+    assert at_long.lean < 0.0 < shorter.lean
+    assert (at_long.score is not None and at_long.score < 0.0) is decides
+    assert (shorter.score is not None and shorter.score > 0.0) is decides
     if not decides:
-        assert 'closely spaced' in vote[2]
-    # A reading at the shorter prediction decides "shorter" either way when clear of the
-    # compressed longer range.
-    assert _range_vote(lr_s, (lr_s, 1.7 * lr_s), 0.005, opt)[0] > 0.0
+        assert 'closely spaced' in at_long.note and 'closely spaced' in shorter.note
 
 
 def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
