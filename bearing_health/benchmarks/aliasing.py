@@ -21,7 +21,7 @@ import itertools
 import math
 import time
 
-from bearing_health.aliasing import decide_aliasing
+from bearing_health.aliasing import AliasingOptions, decide_aliasing
 from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.progress import Progress
@@ -151,11 +151,13 @@ def _sources(rows):
 
 def _separation(rows):
     _ratio_separation(rows, 'all cases')
-    resolved = [r for r in rows if r['cycles'] >= 2.5]
-    _ratio_separation(resolved, 'windows >= 2.5 mode periods')
+    # Linear prediction decides from AliasingOptions.min_cycles periods per window.
+    limit = AliasingOptions().min_cycles
+    resolved = [r for r in rows if r['cycles'] >= limit]
+    _ratio_separation(resolved, f'windows >= {limit:g} mode periods')
     _ratio_separation(rows, 'fixed-mode fit, all cases', key='free_ratio')
-    short = [r for r in rows if r['cycles'] < 2.5]
-    _ratio_separation(short, 'fixed-mode fit, windows < 2.5 periods', key='free_ratio')
+    short = [r for r in rows if r['cycles'] < limit]
+    _ratio_separation(short, f'fixed-mode fit, windows < {limit:g} periods', key='free_ratio')
     fires_long = [r['burst'] >= r['burst_thr'] for r in rows if r['long']]
     burst_short = [r['burst'] for r in rows if not r['long'] and np.isfinite(r['burst'])]
     if fires_long:
