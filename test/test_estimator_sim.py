@@ -163,3 +163,23 @@ def test_an_undecided_spacing_says_so_and_gives_the_longer_size(cache):
     # At least one spacing longer (its own path correction is larger: a longer free flight).
     assert long_mm > out['defect_size_mm'] + spacing_mm
     assert f'{long_mm:.2f} mm' in out['message']
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('structure', [{'fs_hz': 25600.0},
+                                       {'resonator_stiffness_n_per_m': 2.53e9}],
+                         ids=['sampled at 25.6 kHz', 'sensor resonance 8 kHz'])
+def test_away_from_the_default_structure_no_confident_wrong_size(structure):
+    # Sizes may drift there (the first light exit contact sinks into the noise, BENCHMARKS.md
+    # robustness), but every stated uncertainty must still cover the error; under the soft
+    # mount at 500 N the de-stress was once taken for the exit (3 mm read 0.64 mm, z 9.4).
+    for length, rpm, load in ((2.0, 1800.0, 2000.0), (3.0, 3000.0, 500.0)):
+        params = dynamics.SimulationParams(
+            defect=OuterRaceDefect.from_mm(length, 0.3), shaft_rpm=rpm, radial_load_n=load,
+            slip_fraction=0.01, snr_db=SNR_DB, seed=21, **structure)
+        res = estimate_recording(dynamics.simulate(params, 40.0 / (rpm / 60.0 * 3.58)),
+                                 decide_aliasing=False)
+        assert res.fault_type == 'outer_race'
+        if np.isfinite(res.defect_size_mm):
+            assert abs(res.defect_size_mm - length) < 2.5 * res.uncertainty_mm, (length, rpm)
+            assert abs(res.defect_size_mm / length - 1.0) < 0.3, (length, rpm)
