@@ -613,7 +613,8 @@ def draw_spectrum(ax, data):
         title += f': BPFO {bpfo:.2f} Hz'
         if spec['bpfo_kinematic_hz']:
             title += f' (kinematic {spec["bpfo_kinematic_hz"]:.2f} Hz)'
-    ax.legend(loc='upper right', fontsize=8, ncol=2)
+    if ax.get_legend_handles_labels()[0]:  # (no fault lines without a shaft speed)
+        ax.legend(loc='upper right', fontsize=8, ncol=2)
     unit = 'a.u.' if exponent == 0 else f'x 1e{exponent}, a.u.'
     _style(ax, 'frequency (Hz)', f'amplitude ({unit})', title, pad=16.0)
 

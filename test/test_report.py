@@ -189,3 +189,18 @@ def test_report_cli_bad_input_is_one_line(args, words, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'error' in err and words in err
     assert not (tmp_path / 'r.html').exists()
+
+
+def test_report_without_a_speed_draws_cleanly(tmp_path, capsys, recwarn):
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    out = tmp_path / 'no_speed.png'
+    recording = sources.read_input(DATA / '1797_OR@6_21_DE48.npz', channel='DE',
+                                   fs_hz=48000.0)
+    recording.shaft_hz = None  # (the file name gives 1797 rpm)
+    path = tmp_path / 'no_speed.npz'
+    recording.save_npz(path)
+    assert main(['report', str(path), '--out', str(out), '--quiet']) == 0
+    decode_png(out.read_bytes())
+    assert 'shaft speed unknown' in capsys.readouterr().out
+    assert not [w for w in recwarn if 'legend' in str(w.message)]
