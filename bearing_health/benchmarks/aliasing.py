@@ -42,69 +42,76 @@ def _grid(quick):
     return list(ball) + list(roller)
 
 
-def _unseen_grid(quick):
-    """Random cases over what the decision must not depend on (fixed seed)."""
-    rng = np.random.default_rng(7)
+# Ranges of the random structure sets (uniform; stiffness and load log-uniform).
+UNSEEN_RANGES = {'shorter': (0.25, 0.85), 'longer': (1.15, 1.8), 'shaft_kg': (0.7, 2.5),
+                 'pedestal_kg': (3.0, 15.0), 'pedestal_n_per_m': (3e7, 3e8),
+                 'resonator_n_per_m': (2e9, 9e9), 'rpm': (500.0, 3600.0),
+                 'load_n': (400.0, 6000.0, 9000.0), 'snr_db': (10.0, 25.0),
+                 'depth_mm': (0.3, 1.0), 'slip': (0.005, 0.02), 'centre_deg': 8.0}
+WIDE_RANGES = {'shorter': (0.25, 0.88), 'longer': (1.12, 1.85), 'shaft_kg': (0.6, 3.0),
+               'pedestal_kg': (2.0, 20.0), 'pedestal_n_per_m': (2e7, 5e8),
+               'resonator_n_per_m': (1.5e9, 1e10), 'rpm': (400.0, 3600.0),
+               'load_n': (350.0, 6500.0, 10000.0), 'snr_db': (8.0, 28.0),
+               'depth_mm': (0.2, 1.2), 'slip': (0.003, 0.025), 'centre_deg': 10.0}
+
+
+def _random_cases(seed, count, ranges, roller, shorter):
+    """
+    Random cases over what the decision must not depend on (fixed ``seed``).
+
+    ``roller(k)`` and ``shorter(k)`` say whether case k is on the nu209 and shorter than one
+    spacing; every third case has a random shaft and pedestal, every third is measured on
+    the pedestal with a random sensor resonance, every fifth sits off the load-zone centre.
+    """
+    def log_uniform(lo, hi):
+        return float(np.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+    rng = np.random.default_rng(seed)
     cases = []
-    for k in range(8 if quick else 32):
-        name = 'nu209' if k % 4 == 3 else '6205'
+    for k in range(count):
+        name = 'nu209' if roller(k) else '6205'
         phi_deg = math.degrees(preset(name).element_spacing_rad)
-        frac = rng.uniform(0.25, 0.85) if k % 2 else rng.uniform(1.15, 1.8)
+        frac = rng.uniform(*ranges['shorter'] if shorter(k) else ranges['longer'])
         structure = {}
         if k % 3 == 1:
-            structure = {'shaft_mass_kg': float(rng.uniform(0.7, 2.5)),
-                         'pedestal_mass_kg': float(rng.uniform(3.0, 15.0)),
-                         'pedestal_stiffness_n_per_m': float(np.exp(rng.uniform(
-                             math.log(3e7), math.log(3e8))))}
+            structure = {'shaft_mass_kg': float(rng.uniform(*ranges['shaft_kg'])),
+                         'pedestal_mass_kg': float(rng.uniform(*ranges['pedestal_kg'])),
+                         'pedestal_stiffness_n_per_m': log_uniform(*ranges['pedestal_n_per_m'])}
         elif k % 3 == 2:
             structure = {'measurement_point': 'pedestal',
-                         'resonator_stiffness_n_per_m': float(rng.uniform(2e9, 9e9))}
+                         'resonator_stiffness_n_per_m': float(rng.uniform(
+                             *ranges['resonator_n_per_m']))}
+        low_load, ball_load, roller_load = ranges['load_n']
         cases.append({'name': name, 'length_deg': frac * phi_deg,
-                      'rpm': float(rng.uniform(500.0, 3600.0)),
-                      'load_n': float(np.exp(rng.uniform(math.log(400.0), math.log(
-                          6000.0 if name == '6205' else 9000.0)))),
-                      'snr_db': float(rng.uniform(10.0, 25.0)),
-                      'depth_m': float(rng.uniform(0.3, 1.0)) * 1e-3,
-                      'slip': float(rng.uniform(0.005, 0.02)),
-                      'centre_rad': math.radians(float(rng.uniform(-8.0, 8.0))) if k % 5 == 0
-                      else 0.0, 'structure': structure})
+                      'rpm': float(rng.uniform(*ranges['rpm'])),
+                      'load_n': log_uniform(low_load, ball_load if name == '6205'
+                                            else roller_load),
+                      'snr_db': float(rng.uniform(*ranges['snr_db'])),
+                      'depth_m': float(rng.uniform(*ranges['depth_mm'])) * 1e-3,
+                      'slip': float(rng.uniform(*ranges['slip'])),
+                      'centre_rad': math.radians(float(rng.uniform(-ranges['centre_deg'],
+                                                                   ranges['centre_deg'])))
+                      if k % 5 == 0 else 0.0, 'structure': structure})
     return cases
+
+
+def _unseen_grid(quick):
+    """Random structures, a quarter on the nu209 (seed 7)."""
+    return _random_cases(7, 8 if quick else 32, UNSEEN_RANGES, lambda k: k % 4 == 3,
+                         lambda k: k % 2 == 1)
 
 
 def _wide_grid(quick):
     """
-    Random cases over wider structures than ``_unseen_grid`` (fixed seed, half on the nu209).
+    Random cases over wider structures than ``_unseen_grid`` (seed 1515, half on the nu209).
 
     Heavier shafts (to 3 kg) on softer or heavier pedestals (2e7-5e8 N/m, 2-20 kg), 0.2-1.2 mm
     deep spalls, 8-28 dB, 400-3600 rpm, up to 10 kN on the roller: where a pedestal mode near
     the shaft mode compresses (or mode coupling amplifies) the frequency shift beyond what the
     decision assumes, so its wrong count is the honest one.
     """
-    rng = np.random.default_rng(1515)
-    cases = []
-    for k in range(8 if quick else 32):
-        name = 'nu209' if k % 2 else '6205'
-        phi_deg = math.degrees(preset(name).element_spacing_rad)
-        frac = rng.uniform(0.25, 0.88) if (k // 2) % 2 else rng.uniform(1.12, 1.85)
-        structure = {}
-        if k % 3 == 1:
-            structure = {'shaft_mass_kg': float(rng.uniform(0.6, 3.0)),
-                         'pedestal_mass_kg': float(rng.uniform(2.0, 20.0)),
-                         'pedestal_stiffness_n_per_m': float(np.exp(rng.uniform(
-                             math.log(2e7), math.log(5e8))))}
-        elif k % 3 == 2:
-            structure = {'measurement_point': 'pedestal',
-                         'resonator_stiffness_n_per_m': float(rng.uniform(1.5e9, 1e10))}
-        cases.append({'name': name, 'length_deg': frac * phi_deg,
-                      'rpm': float(rng.uniform(400.0, 3600.0)),
-                      'load_n': float(np.exp(rng.uniform(math.log(350.0), math.log(
-                          6500.0 if name == '6205' else 10000.0)))),
-                      'snr_db': float(rng.uniform(8.0, 28.0)),
-                      'depth_m': float(rng.uniform(0.2, 1.2)) * 1e-3,
-                      'slip': float(rng.uniform(0.003, 0.025)),
-                      'centre_rad': math.radians(float(rng.uniform(-10.0, 10.0))) if k % 5 == 0
-                      else 0.0, 'structure': structure})
-    return cases
+    return _random_cases(1515, 8 if quick else 32, WIDE_RANGES, lambda k: k % 2 == 1,
+                         lambda k: (k // 2) % 2 == 1)
 
 
 def _simulate(name, length_deg, rpm, load_n, snr_db, seed, depth_m=0.5e-3, slip=0.01,
