@@ -191,3 +191,31 @@ def refine_frequency(freqs_hz, amplitude, f0_hz, n_harmonics=4, tolerance=0.005)
         shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
         return float(cand[i] + shift * (cand[1] - cand[0]))
     return float(cand[i])
+
+
+def strongest_comb(freqs_hz, amplitude, low_hz, high_hz, n_harmonics=4):
+    """
+    Return ``(f0_hz, score_db)``: the strongest harmonic comb of an envelope spectrum.
+
+    Over every candidate f in ``[low_hz, high_hz]`` (no fault family assumed: the speed is
+    unknown), the score is the mean over harmonics 1..``n_harmonics`` of the line height
+    within one bin of k f above the local median background (the lines' measure of
+    :func:`score_family`); it says in dB how clearly the comb stands out.
+    """
+    freqs = np.asarray(freqs_hz, dtype=np.float64)
+    amp = np.asarray(amplitude, dtype=np.float64)
+    df = freqs[1] - freqs[0]
+    lo = max(low_hz, 3.0 * df)
+    top = int(min(amp.size - 2, high_hz * n_harmonics * 1.1 / df))
+    if high_hz <= lo or top < 8:
+        return float('nan'), 0.0
+    rel_db = 20.0 * np.log10((amp[:top + 2] + 1e-30) / _background(amp[:top + 2], freqs, 2.0))
+    candidates = np.arange(lo, high_hz, df / (2 * n_harmonics))
+    scores = np.zeros(candidates.size)
+    for k in range(1, n_harmonics + 1):
+        bins = np.clip(np.rint(candidates * k / df).astype(int), 1, rel_db.size - 2)
+        inside = np.rint(candidates * k / df) + 1 < rel_db.size
+        local = np.maximum(np.maximum(rel_db[bins - 1], rel_db[bins]), rel_db[bins + 1])
+        scores += np.where(inside, local, 0.0) / n_harmonics
+    best = int(np.argmax(scores))
+    return float(candidates[best]), float(scores[best])

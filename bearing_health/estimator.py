@@ -396,7 +396,7 @@ def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, res
     """
     env = sig.squared_envelope_rfft(spectrum, whitened.size, fs, kurt.band_hz)
     freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
-    f0, score = sig.comb_fundamental_hz(amp, freqs[1] - freqs[0], 2.0, max_env_hz / 4.0)
+    f0, score = det.strongest_comb(freqs, amp, 2.0, max_env_hz / 4.0)
     ratios = fault_frequencies(bearing, 1.0)
     readings = {det.OUTER_RACE: f0 / ratios.bpfo_hz, det.INNER_RACE: f0 / ratios.bpfi_hz,
                 det.BALL: f0 / (2.0 * ratios.bsf_hz)}

@@ -6,7 +6,7 @@ Pipeline of physics.md C1 (Randall & Antoni 2011, MSSP 25; Sawalhi & Randall 200
 AR pre-whitening (linear-prediction residual, order by AIC), spectral-kurtosis band selection
 (Antoni's fast kurtogram, 1/3-binary tree computed in the frequency domain), the squared envelope
 via the inverse FFT of the one-sided band spectrum ("Modern envelope analysis"), the
-squared-envelope spectrum, angular resampling (order tracking) and harmonic-comb search.
+squared-envelope spectrum and angular resampling (order tracking).
 Functions take arrays and a sample rate (hertz) and return arrays; no hidden state.
 """
 
@@ -318,32 +318,3 @@ def angular_resample(x, phase_rad, samples_per_rev):
     step = 2.0 * math.pi / samples_per_rev
     angles = np.arange(phase[0], phase[-1], step)
     return angles, CubicSpline(phase, np.asarray(x, dtype=np.float64))(angles)
-
-
-def comb_fundamental_hz(amplitude, df_hz, low_hz, high_hz, n_harmonics=4):
-    """
-    Return ``(f0_hz, score_db)``: the strongest harmonic comb of an amplitude spectrum.
-
-    ``amplitude`` is sampled every ``df_hz`` from 0 Hz. A candidate f in ``[low_hz, high_hz]``
-    scores the mean over its harmonics 1..``n_harmonics`` of the peak (log) amplitude within
-    one bin of k f, relative to the local median (a harmonic-sum detector); the score says in
-    dB how clearly the comb stands above the background (< 3 dB: unreliable).
-    """
-    amp = np.asarray(amplitude, dtype=np.float64)
-    lo = max(low_hz, 3.0 * df_hz)
-    top_bin = int(min(amp.size - 2, (high_hz * n_harmonics * 1.1) / df_hz))
-    if high_hz <= lo or top_bin < 8:
-        return (float('nan'), 0.0)
-    log_amp = np.log10(amp + 1e-300)
-    background = sps.medfilt(log_amp[:top_bin + 2], 2 * max(3, int(2.0 / df_hz) // 2) + 1)
-    rel = log_amp[:top_bin + 2] - background
-    candidates = np.arange(lo, high_hz, df_hz / (2 * n_harmonics))
-    scores = np.zeros(candidates.size)
-    for k in range(1, n_harmonics + 1):
-        bins = np.rint(candidates * k / df_hz).astype(int)
-        ok = bins + 1 < rel.size
-        b = np.clip(bins, 1, rel.size - 2)
-        local = np.maximum(np.maximum(rel[b - 1], rel[b]), rel[b + 1])
-        scores += np.where(ok, local, 0.0) / n_harmonics
-    best = int(np.argmax(scores))
-    return float(candidates[best]), float(20.0 * scores[best])

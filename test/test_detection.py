@@ -78,3 +78,18 @@ def test_refine_frequency_locates_comb(bearing):
     f0 = 107.31
     amp = sum(np.exp(-0.5 * ((freqs - k * f0) / 0.1) ** 2) / k for k in range(1, 5))
     assert abs(det.refine_frequency(freqs, amp, 107.0, tolerance=0.01) - f0) < 0.02
+
+
+def test_comb_fundamental_is_the_comb_not_a_sub_or_superharmonic():
+    df = 0.25
+    amp = np.random.default_rng(4).rayleigh(1.0, 8000)
+    f0 = 107.3
+    for k in range(1, 6):
+        amp[int(round(k * f0 / df))] += 30.0
+    found, score = det.strongest_comb(np.arange(amp.size) * df, amp, 10.0, 300.0)
+    assert found == pytest.approx(f0, abs=df)
+    assert score > 20.0
+    # Noise alone: no comb stands out.
+    noise = np.random.default_rng(5).rayleigh(1.0, 8000)
+    _, noise_score = det.strongest_comb(np.arange(noise.size) * df, noise, 10.0, 300.0)
+    assert noise_score < 10.0

@@ -78,18 +78,3 @@ def test_angular_resample_makes_a_chirp_periodic_in_angle():
     angles, y = sig.angular_resample(x, phase, 64)
     spectrum = np.abs(np.fft.rfft(y[:64 * 20]))
     assert np.argmax(spectrum) == 3 * 20
-
-
-def test_comb_fundamental_is_the_comb_not_a_sub_or_superharmonic():
-    df = 0.25
-    amp = np.random.default_rng(4).rayleigh(1.0, 8000)
-    f0 = 107.3
-    for k in range(1, 6):
-        amp[int(round(k * f0 / df))] += 30.0
-    found, score = sig.comb_fundamental_hz(amp, df, 10.0, 300.0)
-    assert found == pytest.approx(f0, abs=df)
-    assert score > 20.0
-    # Noise alone: no comb stands out.
-    _, noise_score = sig.comb_fundamental_hz(np.random.default_rng(5).rayleigh(1.0, 8000), df,
-                                             10.0, 300.0)
-    assert noise_score < 10.0
