@@ -75,7 +75,7 @@ from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import analytic_band_rfft, check_signal, hann_window
+from bearing_health.signal import check_signal, hann_window, squared_envelope_rfft
 import numba
 import numpy as np
 from scipy import fft as sp_fft
@@ -339,7 +339,7 @@ def _impact_envelope(x, fs_hz, band_hz):
     """
     n_fft = sp_fft.next_fast_len(x.size, real=True)
     spectrum = sp_fft.rfft(x, n_fft)
-    return np.abs(analytic_band_rfft(spectrum, n_fft, fs_hz, band_hz)[:x.size]) ** 2
+    return squared_envelope_rfft(spectrum, n_fft, fs_hz, band_hz)[:x.size]
 
 
 def _find_exits(env, fs_hz, period_s):
