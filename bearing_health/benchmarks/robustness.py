@@ -41,12 +41,13 @@ VARIANTS = {
 }
 
 
-def _case(simulate, params_type, length_mm, rpm, load_n, sim, defect, withheld):
+def _case(length_mm, rpm, load_n, sim, defect, withheld):
+    from bearing_health.dynamics import SimulationParams, simulate  # (numba: only when run)
     bearing = preset('6205')
     spall = replace(OuterRaceDefect.from_mm(length_mm, 0.3), **defect)
-    params = params_type(**{'bearing': bearing, 'defect': spall, 'shaft_rpm': rpm,
-                            'radial_load_n': load_n, 'slip_fraction': 0.01, 'snr_db': 15.0,
-                            'seed': 21, **sim})
+    params = SimulationParams(**{'bearing': bearing, 'defect': spall, 'shaft_rpm': rpm,
+                                 'radial_load_n': load_n, 'slip_fraction': 0.01,
+                                 'snr_db': 15.0, 'seed': 21, **sim})
     rec = simulate(params, max(0.5, 40.0 / (rpm / 60.0 * 3.58)))
     told = Recording(signal=rec.signal, fs_hz=rec.fs_hz, bearing=bearing,
                      shaft_hz=None if 'shaft_hz' in withheld else rec.shaft_hz,
@@ -56,7 +57,6 @@ def _case(simulate, params_type, length_mm, rpm, load_n, sim, defect, withheld):
 
 def run(args):
     """Print the robustness figures."""
-    from bearing_health.dynamics import SimulationParams, simulate
     variants = dict(list(VARIANTS.items())[:3]) if args.quick else VARIANTS
     print('robustness: corrected size error (z = |error| / stated uncertainty) per case, '
           '6205, 15 dB, seed 21')
@@ -65,7 +65,7 @@ def run(args):
     for name, (sim, defect, withheld) in variants.items():
         cells, errors = [], []
         for length, rpm, load in CASES:
-            res = _case(simulate, SimulationParams, length, rpm, load, sim, defect, withheld)
+            res = _case(length, rpm, load, sim, defect, withheld)
             if np.isfinite(res.defect_size_mm):
                 error = 100.0 * (res.defect_size_mm / length - 1.0)
                 z = abs(res.defect_size_mm - length) / res.uncertainty_mm
