@@ -64,9 +64,12 @@ class EventOptions:
     response that follows it at low speed and high load). ``exit_lead_correction``: the same
     for the exit onset, read at a low threshold: the re-stress is abrupt (an impulse rises at
     once), so the full kernel lead at the threshold's level relative to the first arrival's
-    peak is added back (1). ``release_s``: the path model's time from the de-stress onset to
-    the element's release from the entry corner (:func:`bearing_health.sizing.release_time_s`);
-    a weak arrival there that opens the exit burst is skipped (None: no check).
+    peak is added back (1); ``exit_deconvolve``: an impulse that the deconvolution of the
+    burst by the band kernel finds earlier in the arrival is its onset (a light first touch
+    merged with the bounce that follows). ``release_s``: the path model's time from the
+    de-stress onset to the element's release from the entry corner
+    (:func:`bearing_health.sizing.release_time_s`); a weak arrival there that opens the exit
+    burst is skipped (None: no check).
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
@@ -93,6 +96,7 @@ class EventOptions:
     lead_correction: float = 0.0
     entry_bridge: float = 0.5
     exit_lead_correction: float = 1.0
+    exit_deconvolve: bool = True
     release_s: float = None
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.1
@@ -324,6 +328,7 @@ class _Burst(NamedTuple):
     base: float  # noise floor of the ensemble
     kernel: np.ndarray  # the timing band kernel's squared envelope (peak 1 at its centre)
     lead_correction: float  # share of the kernel lead added back (EventOptions)
+    deconvolve: bool  # read the first impulse under a merged arrival (EventOptions)
     parts: list  # its arrivals from the first crossing of the level (:func:`_arrivals`)
 
 
@@ -333,13 +338,86 @@ def _exit_onset(burst, k):
 
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
-    the arrival's onset level relative to its own peak.
+    the arrival's onset level relative to its first impulse (:func:`_first_impulse_fraction`).
     """
     onset, peak, level = burst.parts[k]
+    first = onset
     if peak > level and burst.lead_correction > 0.0:
         onset += burst.lead_correction * _kernel_lead(
-            burst.kernel, (level - burst.base) / (peak - burst.base))
+            burst.kernel, _first_impulse_fraction(burst, k))
+    if burst.deconvolve:
+        earlier = [t for t in _impulse_times(burst, first, level - burst.base) if t >= first]
+        onset = min([onset] + earlier)
     return onset
+
+
+def _impulse_times(burst, first, threshold, max_impulses=12):
+    """
+    Return the times (fractional indices) of the impulses in the burst from ``first`` on.
+
+    CLEAN deconvolution (Hogbom 1974) of the ensemble energy by the band kernel: the largest
+    residual is taken as an impulse at its (parabolic) peak, its kernel subtracted, and so on
+    while the residual stands above ``threshold`` (the onset level above the noise floor). A
+    weak first touch under the flank of a stronger bounce that follows (the band merges them
+    into one arrival) is found there, at its own time. Squared envelopes of impulses further
+    apart than a carrier period add in the pass average, so the energy is deconvolved.
+    """
+    energy, kernel = burst.energy, burst.kernel
+    reach = _kernel_lead(kernel, 0.0)  # to the kernel's first null
+    lo = max(0, int(math.floor(first - reach)))
+    hi = min(energy.size, burst.stop + int(math.ceil(2.0 * reach)) + 1)
+    residual = energy[lo:hi] - burst.base
+    times = np.arange(lo, hi, dtype=float)
+    lags = np.arange(kernel.size, dtype=float) - kernel.size // 2
+    found = []
+    for _ in range(max_impulses):
+        j = int(np.argmax(residual))
+        if not residual[j] >= threshold:
+            break
+        t = lo + _parabolic(residual, j)
+        residual = residual - residual[j] * np.interp(times - t, lags, kernel, left=0.0,
+                                                      right=0.0)
+        found.append(t)
+    return found
+
+
+def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
+    """
+    Return arrival ``k``'s onset level as a share of its first impulse, from its leading edge.
+
+    A re-stress arrival can be several impulses that the band merges (Singh et al. 2014): a
+    light first touch, then stronger bounces. The lead then belongs to the first impulse, not
+    to the arrival's peak. An isolated impulse's edge follows the band kernel, whose flank
+    climbs ``ratio`` times in less time far below its peak than near it: the time the edge
+    takes from the onset level to ``ratio`` times it (above the noise) gives the share ``m``
+    of the first impulse at the onset, with lead(m) - lead(ratio m) equal to that time. The
+    share lies between the onset level relative to the arrival's peak (one impulse there) and
+    1 / ``ratio``. Read on the burst's first arrival only, whose edge rises from the noise.
+    """
+    energy, kernel, base = burst.energy, burst.kernel, burst.base
+    onset, peak, level = burst.parts[k]
+    lowest = (level - base) / (peak - base)
+    if k > 0 or ratio * lowest >= 1.0:  # (after a valley the edge rises from another's tail)
+        return lowest
+    upper = base + ratio * (level - base)
+    end = burst.stop if k + 1 >= len(burst.parts) else int(math.floor(burst.parts[k + 1][0]))
+    i = int(math.floor(onset)) + 1
+    while i < end and energy[i] < upper:
+        i += 1
+    if energy[i] < upper:
+        return lowest
+    rise = _crossing(energy, i, upper) - onset
+    shares = np.geomspace(lowest, 1.0 / ratio, grid)
+    climbs = np.array([_kernel_lead(kernel, m) - _kernel_lead(kernel, ratio * m)
+                       for m in shares])
+    if rise <= climbs[0]:
+        return lowest
+    past = np.nonzero(climbs >= rise)[0]
+    if past.size == 0:
+        return 1.0 / ratio
+    j = int(past[0])  # first share whose climb reaches the edge's rise time
+    f = (rise - climbs[j - 1]) / (climbs[j] - climbs[j - 1])
+    return float(shares[j - 1] * (shares[j] / shares[j - 1]) ** f)
 
 
 def _past_release(k, entry_i, burst, release_n):
@@ -763,7 +841,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
     burst_i = _burst_onset(ens_hi, start, i_peak, level_hi, quiet_n)
     burst = _Burst(ens_hi, i_peak, base_hi, _band_kernel(min(n, 1 << 12), fs_hz, timing_band),
-                   opt.exit_lead_correction, _arrivals(ens_hi, burst_i, i_peak, level_hi))
+                   opt.exit_lead_correction, opt.exit_deconvolve,
+                   _arrivals(ens_hi, burst_i, i_peak, level_hi))
     exit_k = _past_sidelobes(ens_hi, burst.parts, i_peak, burst.kernel)
     exit_i = _exit_onset(burst, exit_k)
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.

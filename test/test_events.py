@@ -166,13 +166,47 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     energy, kernel = _kernel_burst([(100, 5.0), (110, 100.0)], size=160)
     level = 0.5
     onset = ev._burst_onset(energy, 0, 110, level, 20)
-    burst = ev._Burst(energy, 110, 1e-6, kernel, 1.0, ev._arrivals(energy, onset, 110, level))
+    burst = ev._Burst(energy, 110, 1e-6, kernel, 1.0, True,
+                      ev._arrivals(energy, onset, 110, level))
     assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=1.0)
     # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
     moved = ev._past_release(0, 90.0, burst, 10.0)
     assert ev._exit_onset(burst, moved) == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
     assert ev._past_release(0, 90.0, burst, 30.0) == 0
+
+
+def _merged_burst(peaks, deconvolve, level=4.0, stop=None):
+    energy, kernel = _kernel_burst(peaks, size=160)
+    stop = max(at for at, _ in peaks) if stop is None else stop
+    onset = ev._burst_onset(energy, 0, stop, level, 20)
+    return ev._Burst(energy, stop, 1e-6, kernel, 1.0, deconvolve,
+                     ev._arrivals(energy, onset, stop, level))
+
+
+def test_a_light_first_touch_merged_with_its_bounce_is_read_at_its_own_time():
+    # One impulse: the onset plus the kernel lead is the impulse, either way.
+    for deconvolve in (False, True):
+        assert ev._exit_onset(_merged_burst([(104, 100.0)], deconvolve), 0) == \
+            pytest.approx(104.0, abs=0.3)
+    # A touch at 1/10 of the power 3 samples before the bounce: one arrival (no valley).
+    peaks = [(101, 10.0), (104, 100.0)]
+    assert len(_merged_burst(peaks, True).parts) == 1
+    assert ev._exit_onset(_merged_burst(peaks, True), 0) == pytest.approx(101.0, abs=0.5)
+    # Without the deconvolution the edge's slow climb still says the onset level is a larger
+    # share of a weaker first impulse than of the peak: a smaller lead, an earlier reading.
+    burst = _merged_burst(peaks, False)
+    onset, peak, level = burst.parts[0]
+    share = ev._first_impulse_fraction(burst, 0)
+    assert share > (level - burst.base) / (peak - burst.base)
+    assert ev._exit_onset(burst, 0) < 104.0
+
+
+def test_deconvolution_finds_the_impulses_above_the_threshold_only():
+    burst = _merged_burst([(90, 3.0), (101, 10.0), (104, 100.0)], True)
+    found = sorted(ev._impulse_times(burst, 80.0, 5.0))
+    assert found == pytest.approx([101.0, 104.0], abs=0.3)
+    assert sorted(ev._impulse_times(burst, 80.0, 1.0))[0] == pytest.approx(90.0, abs=0.3)
 
 
 def test_arrivals_stop_at_stop_and_step_over_nan():
