@@ -332,28 +332,36 @@ class _Burst(NamedTuple):
     parts: list  # its arrivals from the first crossing of the level (:func:`_arrivals`)
 
 
-def _exit_onset(burst, k):
+def _exit_onset(burst, k, after=None):
     """
     Exit onset of arrival ``k`` of the burst, with the band kernel's lead added back.
 
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
     the arrival's onset level relative to its first impulse (:func:`_first_impulse_fraction`).
+    ``after`` (index): the arrival opens with the release transient up to there; its first
+    impulse after it is the onset, when a stronger one than any before it (
+    :func:`_past_release`).
     """
     onset, peak, level = burst.parts[k]
     first = onset
     if peak > level and burst.lead_correction > 0.0:
         onset += burst.lead_correction * _kernel_lead(
             burst.kernel, _first_impulse_fraction(burst, k))
-    if burst.deconvolve:
-        earlier = [t for t in _impulse_times(burst, first, level - burst.base) if t >= first]
-        onset = min([onset] + earlier)
-    return onset
+    if not burst.deconvolve:
+        return onset
+    impulses = [(t, a) for t, a in _impulses(burst, first, level - burst.base) if t >= first]
+    if after is not None:
+        before = [a for t, a in impulses if t <= after]
+        later = [(t, a) for t, a in impulses if t > after]
+        if later and (not before or max(before) < max(a for _, a in later)):
+            return min(t for t, _ in later)
+    return min([onset] + [t for t, _ in impulses])
 
 
-def _impulse_times(burst, first, threshold, max_impulses=12):
+def _impulses(burst, first, threshold, max_impulses=12):
     """
-    Return the times (fractional indices) of the impulses in the burst from ``first`` on.
+    Return ``(time, power)`` of the impulses in the burst from ``first`` on (fractional index).
 
     CLEAN deconvolution (Hogbom 1974) of the ensemble energy by the band kernel: the largest
     residual is taken as an impulse at its (parabolic) peak, its kernel subtracted, and so on
@@ -375,9 +383,9 @@ def _impulse_times(burst, first, threshold, max_impulses=12):
         if not residual[j] >= threshold:
             break
         t = lo + _parabolic(residual, j)
-        residual = residual - residual[j] * np.interp(times - t, lags, kernel, left=0.0,
-                                                      right=0.0)
-        found.append(t)
+        power = float(residual[j])
+        residual = residual - power * np.interp(times - t, lags, kernel, left=0.0, right=0.0)
+        found.append((t, power))
     return found
 
 
@@ -422,21 +430,25 @@ def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
 
 def _past_release(k, entry_i, burst, release_n):
     """
-    Index of the exit arrival past the release transient, when the burst starts with it.
+    Return ``(k, after)``: the exit arrival and impulse past the release transient.
 
     The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
     model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
     onset read at the low threshold of a clean record takes for the first exit contact. The
     exit arrival ``k``, when it starts there and is weaker than an arrival that follows it,
-    is skipped (and the burst's sidelobes after it, :func:`_past_sidelobes`).
+    is skipped (and the burst's sidelobes after it, :func:`_past_sidelobes`). When the band
+    merges the transient with the exit into one arrival, ``after`` (the release's end, index)
+    tells :func:`_exit_onset` to read the first impulse after it (None: no release there).
     """
     parts = burst.parts
     tolerance = max(2.0, 0.2 * release_n)
-    if k + 1 >= len(parts) or abs(_exit_onset(burst, k) - (entry_i + release_n)) > tolerance:
-        return k
-    if parts[k][1] >= max(part[1] for part in parts[k + 1:]):
-        return k
-    return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop, burst.kernel)
+    release = entry_i + release_n
+    if abs(_exit_onset(burst, k) - release) > tolerance:
+        return k, None
+    if k + 1 < len(parts) and parts[k][1] < max(part[1] for part in parts[k + 1:]):
+        return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
+                                       burst.kernel), None
+    return k, release + tolerance
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
@@ -883,7 +895,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
-        exit_i = _exit_onset(burst, _past_release(exit_k, entry_i, burst, opt.release_s * fs_hz))
+        exit_i = _exit_onset(burst, *_past_release(exit_k, entry_i, burst,
+                                                   opt.release_s * fs_hz))
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:

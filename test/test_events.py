@@ -171,9 +171,24 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=1.0)
     # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
     moved = ev._past_release(0, 90.0, burst, 10.0)
-    assert ev._exit_onset(burst, moved) == pytest.approx(110.0, abs=1.0)
+    assert moved[1] is None
+    assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
-    assert ev._past_release(0, 90.0, burst, 30.0) == 0
+    assert ev._past_release(0, 90.0, burst, 30.0) == (0, None)
+
+
+def test_a_release_merged_with_the_exit_is_skipped_to_the_first_impulse_after_it():
+    # The release at 100 and the first touch at 104 under one arrival (no valley).
+    burst = _merged_burst([(100, 10.0), (104, 40.0), (108, 100.0)], True)
+    assert len(burst.parts) == 1
+    assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=0.5)
+    k, after = ev._past_release(0, 90.0, burst, 10.0)
+    assert (k, after) == (0, pytest.approx(102.0))
+    assert ev._exit_onset(burst, k, after) == pytest.approx(104.0, abs=0.5)
+    # A "release" stronger than all that follows is the exit contact itself: kept.
+    burst = _merged_burst([(100, 100.0), (104, 40.0)], True, stop=100)
+    assert ev._exit_onset(burst, *ev._past_release(0, 90.0, burst, 10.0)) == \
+        pytest.approx(100.0, abs=0.5)
 
 
 def _merged_burst(peaks, deconvolve, level=4.0, stop=None):
@@ -204,9 +219,10 @@ def test_a_light_first_touch_merged_with_its_bounce_is_read_at_its_own_time():
 
 def test_deconvolution_finds_the_impulses_above_the_threshold_only():
     burst = _merged_burst([(90, 3.0), (101, 10.0), (104, 100.0)], True)
-    found = sorted(ev._impulse_times(burst, 80.0, 5.0))
-    assert found == pytest.approx([101.0, 104.0], abs=0.3)
-    assert sorted(ev._impulse_times(burst, 80.0, 1.0))[0] == pytest.approx(90.0, abs=0.3)
+    found = sorted(ev._impulses(burst, 80.0, 5.0))
+    assert [t for t, _ in found] == pytest.approx([101.0, 104.0], abs=0.3)
+    assert [p for _, p in found] == pytest.approx([10.0, 100.0], rel=0.1)
+    assert sorted(ev._impulses(burst, 80.0, 1.0))[0][0] == pytest.approx(90.0, abs=0.3)
 
 
 def test_arrivals_stop_at_stop_and_step_over_nan():
