@@ -339,9 +339,10 @@ def _exit_onset(burst, k, after=None):
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
     the arrival's onset level relative to its first impulse (:func:`_first_impulse_fraction`).
-    ``after`` (index): the arrival opens with the release transient up to there; its first
-    impulse after it is the onset, when a stronger one than any before it (
-    :func:`_past_release`).
+    With the deconvolution, an impulse found earlier in the arrival (:func:`_impulses`) is the
+    onset. ``after`` (index, :func:`_past_release`): the arrival opens with the release
+    transient up to there, and the first impulse after it is the onset when one after it is
+    stronger than all before it.
     """
     onset, peak, level = burst.parts[k]
     first = onset
