@@ -83,7 +83,8 @@ class OuterRaceDefect:
         half_circumference = math.pi * bearing.outer_race_radius_m
         if self.length_m > half_circumference:
             raise ParameterError('length_m', self.length_m,
-                                 f'must be <= half the outer raceway ({half_circumference:.4g} m)')
+                                 f'must be <= half the outer raceway ({half_circumference:.4g} m'
+                                 f' = {1e3 * half_circumference:.4g} mm)')
         walls = self.depth_m * (_cot_deg(self.entry_edge_angle_deg)
                                 + _cot_deg(self.exit_edge_angle_deg))
         if walls >= self.length_m:
@@ -98,10 +99,11 @@ class OuterRaceDefect:
 
     @classmethod
     def from_mm(cls, length_mm, depth_mm, angle_deg=0.0, roughness_um=0.0, **extra):
-        """Build from millimetres, degrees and micrometres."""
-        for field, value in (('length_mm', length_mm), ('depth_mm', depth_mm),
-                             ('angle_deg', angle_deg), ('roughness_um', roughness_um)):
-            require_range(field, value)
+        """Build from millimetres, degrees and micrometres (errors name these units)."""
+        require_range('length_mm', length_mm, 0.0, 1000.0, low_inclusive=False)
+        require_range('depth_mm', depth_mm, 0.0, 50.0, low_inclusive=False)
+        require_range('angle_deg', angle_deg, -180.0, 180.0)
+        require_range('roughness_um', roughness_um, 0.0, 1e3 * depth_mm / 3.0)
         return cls(length_m=length_mm * 1e-3, depth_m=depth_mm * 1e-3,
                    centre_angle_rad=math.radians(angle_deg),
                    roughness_rms_m=roughness_um * 1e-6, **extra)

@@ -54,11 +54,20 @@ def new_figure(rows=1, columns=1, width_in=8.0, height_in=None, sharex=True, tit
     return fig, axes
 
 
-def save_png(fig, path, dpi=DEFAULT_DPI):
-    """Write ``fig`` as a PNG to ``path`` (parent folders created); return the Path."""
+def check_png_path(path, option='--plot'):
+    """Return ``path`` as a Path; raise InputFormatError unless a .png in an existing folder."""
+    from bearing_health.errors import InputFormatError
     path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() != '.png':
+        raise InputFormatError(f'{option} {path}: must end in .png')
+    if not path.parent.is_dir():
+        raise InputFormatError(f'{option} {path}: folder {path.parent} does not exist')
+    return path
+
+
+def save_png(fig, path, dpi=DEFAULT_DPI):
+    """Write ``fig`` as a PNG to ``path`` (:func:`check_png_path`); return the Path."""
+    path = check_png_path(path)
     fig.savefig(path, format='png', dpi=dpi)
     return path
 

@@ -87,7 +87,23 @@ def read_input(path, channel=None, fs_hz=None):
     if recording.fs_hz is None:
         hint, _ = _name_hints(path)
         recording.fs_hz = hint
+    if recording.fs_hz is None:
+        raise InputFormatError(f'{path}: the file holds no sample rate: give it (--fs, or the '
+                               f'node parameter input_fs_hz)')
+    if not (float(recording.fs_hz) > 0 and math.isfinite(float(recording.fs_hz))):
+        raise InputFormatError(f'{path}: fs_hz = {recording.fs_hz!r} in the file: must be a '
+                               f'positive number (override it with --fs)')
     return recording
+
+
+def _rpm_value(value):
+    """Return a stored shaft speed (rpm), or None when it is not one positive number."""
+    flat = np.asarray(value).reshape(-1)
+    try:
+        rpm = float(flat[0]) if flat.size == 1 else math.nan
+    except (TypeError, ValueError):
+        rpm = math.nan
+    return rpm if rpm > 0 and math.isfinite(rpm) else None
 
 
 def _read_npz(path, channel):
@@ -156,25 +172,48 @@ def _read_csv(path, channel):
     meta = _csv_metadata(sample)
     fs = meta.get('fs_hz')
     columns = header or [str(i) for i in range(table.shape[1])]
-    time_col = next((i for i, name in enumerate(columns) if name.lower() in CSV_TIME_NAMES),
-                    None)
+    time_col = next((i for i, name in enumerate(columns) if _is_time_name(name)), None)
+    if time_col is None:
+        time_col = next((i for i in range(table.shape[1]) if _is_time_axis(table[:, i])), None)
     if time_col is not None:
-        t = table[:, time_col]
+        t = table[:, time_col] * _time_unit_s(columns[time_col])
         dt = np.diff(t)
         if np.all(dt > 0):
             fs = fs or 1.0 / float(np.median(dt))
     data_cols = [i for i in range(table.shape[1]) if i != time_col]
     if not data_cols:
-        raise InputFormatError(f'{path}: no sample column')
+        raise InputFormatError(f'{path}: its one column ({columns[0]}) rises steadily: a time '
+                               f'axis, not vibration samples')
     if channel is None:
         index = data_cols[0]
-    elif str(channel) in columns:
+    elif str(channel) in columns and columns.index(str(channel)) in data_cols:
         index = columns.index(str(channel))
     else:
-        raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available columns: '
-                               f'{", ".join(columns[i] for i in data_cols)}')
+        raise InputFormatError(f'channel = {channel!r}: not a sample column of {path.name}; '
+                               f'available columns: {", ".join(columns[i] for i in data_cols)}'
+                               f'{"" if time_col is None else f" ({columns[time_col]}: time)"}')
     return Recording(signal=table[:, index].copy(), fs_hz=fs, shaft_hz=meta.get('shaft_hz'),
                      load_n=meta.get('load_n'), channel=columns[index], source=str(path))
+
+
+def _is_time_name(name):
+    """Whether a CSV header names a time column (``t``, ``Time (s)``, ``timestamp``...)."""
+    base = re.sub(r'[\(\[].*$', '', name).strip().lower()
+    return base in CSV_TIME_NAMES or base.startswith(('time', 'timestamp'))
+
+
+def _time_unit_s(name):
+    """Seconds per unit of a time column from its name (``time_ms``, ``t [us]``; else s)."""
+    match = re.search(r'(?:^|[_\s\(\[])(ms|us|\u00b5s|ns)(?:$|[\s\)\]])', name.lower())
+    return {'ms': 1e-3, 'us': 1e-6, '\u00b5s': 1e-6, 'ns': 1e-9}[match.group(1)] if match else 1.0
+
+
+def _is_time_axis(values):
+    """Whether a column is a sampling time axis: rising by an almost constant step."""
+    steps = np.diff(values)
+    if steps.size < 8 or not np.all(steps > 0):
+        return False
+    return bool(np.percentile(np.abs(steps / np.median(steps) - 1.0), 99) < 0.01)
 
 
 def _csv_metadata(text):
@@ -205,8 +244,9 @@ def _read_mat(path, channel):
                                f'{", ".join(series) or "none"}')
     rpm_key = next((k for k in names if k.upper().endswith('RPM')), None)
     shaft_hz = None
-    if rpm_key is not None:
-        shaft_hz = float(np.asarray(data[rpm_key]).reshape(-1)[0]) / 60.0
+    rpm = _rpm_value(data[rpm_key]) if rpm_key is not None else None  # (unreadable: as absent)
+    if rpm is not None:
+        shaft_hz = rpm / 60.0
     fs_hint, rpm = _name_hints(path)
     if shaft_hz is None and rpm is not None:
         shaft_hz = rpm / 60.0

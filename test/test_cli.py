@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from bearing_health.cli import main
+import numpy as np
 import pytest
 
 
@@ -74,3 +75,36 @@ def test_bad_files_are_one_line_exit_2(tmp_path, make, args, field):
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], done.stderr
+
+
+def test_simulated_healthy_and_faulty_bearings_read_as_such_with_the_default_sensor_floor(
+        tmp_path, capsys):
+    # simulate's default noise is the node's accelerometer floor: a healthy bearing (whose own
+    # vibration is ~3e-3 m/s^2) must not read as a spall, the default 2 mm spall must.
+    for name, extra, fault in (('healthy', ['--no-defect'], 'none'), ('spall', [], 'outer_race')):
+        out = tmp_path / f'{name}.npz'
+        assert main(['simulate', '--duration-s', '1', '--quiet', '--out', str(out)] + extra) == 0
+        assert main(['estimate', str(out), '--json']) == 0
+        result = json.loads(capsys.readouterr().out)
+        assert result['fault_type'] == fault
+        if fault == 'none':
+            assert result['level'] == 'OK' and not result['fault_detected']
+        else:
+            assert abs(result['defect_size_mm'] - 2.0) < 0.2
+
+
+def test_a_time_column_is_never_analysed_as_vibration(tmp_path, capsys):
+    t = np.arange(4096) / 8000.0
+    ramp = tmp_path / 'ramp.csv'
+    np.savetxt(ramp, t, header='timestamp', comments='')
+    assert main(['estimate', str(ramp)]) == 2
+    assert 'time axis' in capsys.readouterr().err
+    # A time column in ms beside the samples gives the rate and is not a channel.
+    both = tmp_path / 'tx.csv'
+    np.savetxt(both, np.column_stack([t * 1e3, np.sin(2e3 * t)]), delimiter=',',
+               header='time_ms,accel', comments='')
+    from bearing_health.sources import read_input
+    rec = read_input(both)
+    assert rec.channel == 'accel' and rec.fs_hz == pytest.approx(8000.0)
+    assert main(['estimate', str(both), '--channel', 'time_ms']) == 2
+    assert 'time' in capsys.readouterr().err

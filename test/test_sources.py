@@ -47,9 +47,16 @@ def test_cwru_mat(tmp_path):
                    'X238RPM': np.array([[1796.0]])})
     rec = sources.read_input(path, fs_hz=48000.0)
     assert np.array_equal(rec.signal, x) and rec.shaft_hz == pytest.approx(1796 / 60.0)
-    assert np.array_equal(sources.read_input(path, channel='FE').signal, -x)
+    assert np.array_equal(sources.read_input(path, channel='FE', fs_hz=12000.0).signal, -x)
     with pytest.raises(InputFormatError, match='available'):
         sources.read_input(path, channel='BA')
+    # No rate in the file or its name: refused at once, naming the option.
+    with pytest.raises(InputFormatError, match='no sample rate.*--fs'):
+        sources.read_input(path)
+    # An RPM variable that is not one positive number counts as absent.
+    for rpm in (np.zeros((0, 0)), np.array(['a', 1], dtype=object), np.array([[0.0]])):
+        savemat(path, {'X238_DE_time': x[:, None], 'X238RPM': rpm})
+        assert sources.read_input(path, fs_hz=48000.0).shaft_hz is None
 
 
 def test_csv_with_time_column_and_errors(tmp_path):

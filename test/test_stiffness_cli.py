@@ -56,8 +56,14 @@ def test_clearance_option_lowers_the_stiffness(capsys):
 
 def test_roller_preset_and_plot(tmp_path, capsys):
     png = tmp_path / 'sub' / 'roller.png'
-    assert main(['stiffness', '--bearing', 'nu209', '--load-n', '5000', '--defect-length-mm',
-                 '3', '--cage-steps', '120', '--plot', str(png)]) == 0
+    args = ['stiffness', '--bearing', 'nu209', '--load-n', '5000', '--defect-length-mm', '3',
+            '--cage-steps', '120', '--plot', str(png)]
+    # A missing folder is refused before the work, as simulate and report refuse it.
+    assert main(args) == 2 and 'does not exist' in capsys.readouterr().err
+    assert not png.parent.exists()
+    assert main(args[:-1] + [str(tmp_path / 'roller.txt')]) == 2
+    png.parent.mkdir()
+    assert main(args) == 0
     out = capsys.readouterr().out
     assert 'mean' in out and 'k_yy' in out and str(png) in out
     data = png.read_bytes()

@@ -31,7 +31,7 @@ def run(args):
           f'{" (confidence %.2f)" % result.detection_confidence if result.fault_detected else ""}')
     if math.isfinite(result.shaft_hz):
         print(f'  shaft {result.shaft_hz:.3f} Hz, BPFO {result.bpfo_hz:.3f} Hz')
-    else:
+    elif (result.extra or {}).get('speed_readings_rpm') is not None:
         print('  shaft speed unknown')
     if result.fault_type == 'outer_race' and result.passes_used:
         print(f'  defect size {result.defect_size_mm:.3f} +- {result.uncertainty_mm:.3f} mm '

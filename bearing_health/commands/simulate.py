@@ -18,8 +18,9 @@ def add_arguments(parser):
     add_bearing_arguments(parser)
     parser.add_argument('--rpm', type=number(1, 60000), default=1800.0,
                         help='shaft speed, rev/min')
-    parser.add_argument('--load-n', type=number(0, 1e6), default=2000.0,
-                        help='radial load on the shaft (downward), newtons')
+    parser.add_argument('--load-n', type=number(1.0, 1e6), default=2000.0,
+                        help='radial load on the shaft (downward), newtons (as the '
+                             'vibration_source node: the estimator needs a load zone)')
     group = parser.add_argument_group('outer-race defect')
     group.add_argument('--defect-length-mm', type=number(0, low_inclusive=False), default=2.0,
                        help='arc length of the spall along the raceway, mm')
@@ -37,11 +38,14 @@ def add_arguments(parser):
                         help='random slip: element angle jitter, fraction of the element '
                              'spacing, redrawn every revolution')
     parser.add_argument('--snr-db', type=number(-40, 200), default=None,
-                        help='add white sensor noise at this signal-to-noise ratio, dB')
+                        help='white sensor noise at this signal-to-noise ratio, dB, instead '
+                             'of the absolute floor (relative to the tiny vibration of a '
+                             'healthy bearing'
+                             ' this is almost no noise: its ripple then reads as a fault)')
     parser.add_argument('--noise-rms-m-s2', type=number(0, 1e4), default=None,
-                        help='add white sensor noise of this absolute RMS, m/s^2 (an '
-                             'accelerometer floor; use it for healthy bearings, whose own '
-                             'vibration is tiny)')
+                        help='white sensor noise of this absolute RMS, m/s^2: an '
+                             'accelerometer floor (default: the floor of the vibration_source '
+                             'node unless --snr-db is given; 0 for a noise-free output)')
     parser.add_argument('--measurement-point', choices=('resonator', 'pedestal', 'pedestal_x'),
                         default='resonator', help='output acceleration channel')
     parser.add_argument('--no-gravity', action='store_true', help='switch gravity off')
@@ -76,9 +80,17 @@ def params_from_args(args):
     return SimulationParams(
         bearing=bearing, defect=defect, shaft_rpm=args.rpm, radial_load_n=args.load_n,
         slip_fraction=args.slip, fs_hz=args.fs, snr_db=args.snr_db,
-        noise_rms_m_s2=args.noise_rms_m_s2, seed=int(args.seed),
+        noise_rms_m_s2=_noise_rms_m_s2(args), seed=int(args.seed),
         measurement_point=args.measurement_point, gravity=not args.no_gravity,
         quasi_static_elements=not args.full_model, record_element_forces=args.element_forces)
+
+
+def _noise_rms_m_s2(args):
+    """Return the absolute noise RMS: given, else the sensor floor unless an SNR is given."""
+    from bearing_health.dynamics.params import SENSOR_NOISE_FLOOR_M_S2
+    if args.noise_rms_m_s2 is not None:
+        return args.noise_rms_m_s2
+    return None if args.snr_db is not None else SENSOR_NOISE_FLOOR_M_S2
 
 
 def run(args):

@@ -98,6 +98,9 @@ def run(args):
     """Compute the sweep and print it (text or JSON), optionally plot it."""
     bearing = bearing_from_args(args)
     defect = defect_from_args(args)
+    if args.plot:
+        from bearing_health.plotting import check_png_path
+        check_png_path(args.plot)  # before the work
     started = time.perf_counter()
     sweep = stiffness_sweep(bearing, args.load_n, defect=defect, cage_steps=args.cage_steps)
     elapsed = time.perf_counter() - started

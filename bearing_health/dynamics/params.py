@@ -21,6 +21,12 @@ def _default_defect():
     return OuterRaceDefect.from_mm(2.0, 0.3)
 
 
+# A real accelerometer on a running machine never reads zero: a healthy simulated bearing
+# (~3e-3 m/s^2 RMS) needs an absolute floor, or whitening-based detection reads its
+# varying-compliance ripple as a fault. 0.5 m/s^2 is below the CWRU healthy record's 0.71.
+SENSOR_NOISE_FLOOR_M_S2 = 0.5
+
+
 @dataclass(frozen=True)
 class SimulationParams:
     """

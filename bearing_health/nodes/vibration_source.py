@@ -20,6 +20,7 @@ import time
 from bearing_health import bearing as bearing_module
 from bearing_health import chunks
 from bearing_health.defect import OuterRaceDefect
+from bearing_health.dynamics.params import SENSOR_NOISE_FLOOR_M_S2
 from bearing_health.errors import BearingHealthError
 from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare, flush,
                                           rejected, run_node)
@@ -33,10 +34,7 @@ LIVE_SIMULATION = ('shaft_rpm', 'radial_load_n', 'defect_length_mm', 'defect_dep
                    'defect_angle_deg')
 
 
-# A real accelerometer on a running machine never reads zero: a healthy simulated bearing
-# (~3e-3 m/s^2 RMS) needs an absolute floor, or whitening-based detection reads its
-# varying-compliance ripple as a fault. 0.5 m/s^2 is below the CWRU healthy record's 0.71.
-DEFAULT_NOISE_RMS_M_S2 = 0.5
+DEFAULT_NOISE_RMS_M_S2 = SENSOR_NOISE_FLOOR_M_S2
 
 
 class VibrationSource(Node):
