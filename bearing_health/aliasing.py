@@ -1172,11 +1172,13 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column):
     smooth = max(1, int(2.5e-4 * fs_hz))
     avg = np.convolve(avg, np.ones(smooth) / smooth, mode='same')
     # Skip the exit burst (the strike and its rebounds) past its peak, and keep clear of the
-    # next entry (slip of the next element).
+    # next entry (slip of the next element): of the median one by a tenth of the window, and
+    # of the earliest ones (2nd percentile), whose element's exit burst would come in early.
     length = n - offset
     start = (offset + int(np.argmax(avg[offset:offset + max(2, length // 3)])) + smooth
              + int(guard_s * fs_hz))
-    stop = n - int(guard_s * fs_hz) - int(0.1 * length) - smooth
+    earliest = int(float(np.percentile(rows[:, 2] - ref, 2.0)) * fs_hz)
+    stop = min(n - int(0.1 * length), earliest) - int(guard_s * fs_hz) - smooth
     if stop - start < 8:
         return None
     window = avg[start:stop]

@@ -433,3 +433,19 @@ def test_grid_away_from_the_boundary():
     # shorter spall (the roller on its default structure) decide nothing.
     assert decided >= 0.8 * len(GRID)
     assert correct == decided
+
+
+def test_large_slip_does_not_put_the_next_pass_in_the_rest_window():
+    # 10 % slip (the simulator's maximum), no noise: the next element's entry comes up to a
+    # tenth of a period early, and its exit burst fell into the rest window of the pass
+    # average, which read as a second element in a 2 mm spall ("longer", 21.9 mm).
+    bearing = preset('6205')
+    params = SimulationParams(bearing=bearing, defect=OuterRaceDefect.from_mm(2.0, 0.3),
+                              slip_fraction=0.1, seed=1)
+    rec = simulate(params, 1.0)
+    rows = _pairs(rec.truth)
+    gap = float(np.median(rows[:, 1] - rows[:, 0])) * cage_speed_rad_s(bearing, 30.0)
+    decision = decide_aliasing(rec.signal, rec.fs_hz, bearing, 30.0, 2000.0, gap,
+                               exit_times_s=rec.truth['exit_times_s'],
+                               entry_times_s=rec.truth['entry_times_s'])
+    assert decision.beyond_one_spacing is not True
