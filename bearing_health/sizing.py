@@ -32,6 +32,10 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.81
 ENTRY_MARKERS = ('completion', 'onset')
+# Shallowest spall floor the size uncertainty allows for when the depth is not given: the
+# free-flight drop of a long spall's element can be stopped by the floor (A3), which timing
+# does not see; an early spall is about 0.1 mm deep.
+SHALLOW_FLOOR_M = 1e-4
 
 
 @dataclass(frozen=True)
@@ -340,8 +344,10 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     own timing uncertainty ``event_timing_s`` (None: a quarter sample) carried through the
     corrected size's sensitivity to the gap (large for short spalls, where the correction
     grows with the gap), and the change of the correction when the deflections and the shaft
-    mass are off by +-``model_fraction``. ``exit_delay_s`` (:func:`exit_burst_delay_s`) is
-    taken off the gap for the corrected sizes: the path model predicts the first contact.
+    mass are off by +-``model_fraction``, and, when ``depth_m`` is None, half the change when
+    a :data:`SHALLOW_FLOOR_M` floor stops the element's drop. ``exit_delay_s``
+    (:func:`exit_burst_delay_s`) is taken off the gap for the corrected sizes: the path model
+    predicts the first contact.
     """
     args = (entry_marker, depth_m, defect_centre_angle_rad)
     base = baseline_size_m(bearing, gap_s, shaft_hz)
@@ -371,7 +377,13 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         spread.append(corrected_size_m(bearing, gap_s, shaft_hz, changed, *args,
                                        shaft_mass_kg=factor * shaft_mass_kg)[0])
     model = 0.5 * abs(spread[1] - spread[0])
-    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2)
+    floor_m = 0.0
+    if depth_m is None:
+        floored = corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker,
+                                   SHALLOW_FLOOR_M, defect_centre_angle_rad,
+                                   shaft_mass_kg=shaft_mass_kg)[0]
+        floor_m = 0.5 * abs(corr_m - floored)
+    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
@@ -379,7 +391,7 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,
         details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s,
-                 'event_timing_uncertainty_m': timing_m})
+                 'event_timing_uncertainty_m': timing_m, 'depth_uncertainty_m': floor_m})
 
 
 def aliasing_decision(decision):

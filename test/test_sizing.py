@@ -178,3 +178,19 @@ def test_release_time_is_stable_for_a_light_shaft(bearing):
     defl = sizing.operating_deflections(bearing, 5000.0)
     times = [sizing.release_time_s(bearing, 1.0, defl, shaft_mass_kg=m) for m in (1e-3, 5e-4)]
     assert times[1] == pytest.approx(times[0], rel=0.2)
+
+
+def test_an_unknown_depth_widens_the_uncertainty_where_a_floor_would_stop_the_drop(bearing):
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    for gap_s, floor_matters in ((0.2e-3, False), (3.0e-3, True)):
+        unknown = sizing.estimate_size(bearing, gap_s, 1e-5, 30.0, defl, 100, 'onset')
+        known = sizing.estimate_size(bearing, gap_s, 1e-5, 30.0, defl, 100, 'onset',
+                                     depth_m=1.0)
+        floored = sizing.corrected_size_m(bearing, gap_s, 30.0, defl, 'onset',
+                                          sizing.SHALLOW_FLOOR_M)[0]
+        term = unknown.details['depth_uncertainty_m']
+        assert term == pytest.approx(0.5 * abs(unknown.corrected_m - floored))
+        assert known.details['depth_uncertainty_m'] == 0.0
+        # A short spall's element never drops 0.1 mm; a long one's free flight would.
+        assert (term > 0.1 * unknown.uncertainty_m) == floor_matters
+        assert unknown.uncertainty_m >= known.uncertainty_m
