@@ -317,21 +317,31 @@ def read_chunks(path, topic=None):
         if not candidates:
             raise InputFormatError(f'{path}: no std_msgs/msg/Float64MultiArray topic (vibration '
                                    'chunks) in this bag')
+        # Topics named ...vibration first; the first that holds valid chunks is read.
         named = [name for name in candidates if name.rstrip('/').endswith('vibration')]
-        topic = (named or candidates)[0]
+        order = named + [name for name in candidates if name not in named]
     elif topic not in candidates:
         raise InputFormatError(f'topic = {topic!r}: not a vibration topic of {path}; available: '
                                f'{", ".join(candidates) or "none"}')
+    else:
+        order = [topic]
+    for name in order:
+        good, bad = _decode_topic(path, name)
+        if good:
+            return name, good, bad
+    detail = f' ({bad[0]})' if bad else ''
+    raise InputFormatError(f'{path}: {", ".join(order)} hold(s) no valid vibration chunk{detail}')
+
+
+def _decode_topic(path, topic):
+    """Return ``(valid chunks, malformed errors)`` of one topic."""
     good, bad = [], []
     for message in iter_raw_messages(path, [topic]):
         try:
             good.append(chunks.decode_chunk(deserialize(message)))
         except chunks.MalformedChunkError as error:
             bad.append(error)
-    if not good:
-        detail = f' ({bad[0]})' if bad else ''
-        raise InputFormatError(f'{path}: topic {topic} holds no valid vibration chunk{detail}')
-    return topic, good, bad
+    return good, bad
 
 
 def contiguous_runs(chunk_list):
@@ -369,6 +379,13 @@ def read_vibration_bag(path, topic=None):
     shaft_hz, load_n = chunks.operating_point(
         [(chunk.n_samples, chunk.shaft_hz, chunk.load_n) for chunk in run])
     source = f'{path}:{topic}'
+    others = [name for name in vibration_topics(path) if name != topic]
+    if others:
+        source += f' (other vibration topics: {", ".join(others)}; choose with --channel)'
+    speeds = [chunk.shaft_hz for chunk in run if chunk.shaft_hz]
+    if speeds and max(speeds) > 1.02 * min(speeds):
+        source += (f' (shaft speed varies {min(speeds):.4g}-{max(speeds):.4g} Hz over the run: '
+                   f'the estimate assumes one speed, {shaft_hz:.4g} Hz)')
     if len(runs) > 1 or bad:
         source += (f' (chunks {run[0].sequence}..{run[-1].sequence}: longest contiguous run of '
                    f'{len(runs)}; {len(bad)} malformed)')

@@ -68,6 +68,24 @@ def test_gaps_give_longest_contiguous_run(tmp_path):
     assert 'longest contiguous run' in back.source
 
 
+def test_the_first_vibration_topic_with_chunks_is_read_and_the_others_named(tmp_path):
+    recording = _recording(n=4000)
+    full = tmp_path / 'full'
+    bags.write_vibration_bag(recording, full, chunk_samples=1000)
+    two = tmp_path / 'two'
+    writer = bags.open_writer(two, 'mcap')
+    bags.add_topic(writer, '/b/vibration', chunks.MSGTYPE)  # named first, but empty
+    data = bags.add_topic(writer, '/a/accel', chunks.MSGTYPE)
+    for message in bags.iter_raw_messages(full):
+        writer.write(data, message.timestamp_ns, message.data)
+    writer.close()
+    back = bags.read_vibration_bag(two)
+    np.testing.assert_array_equal(back.signal, recording.signal)
+    assert back.source.startswith(f'{two}:/a/accel') and '/b/vibration' in back.source
+    with pytest.raises(InputFormatError, match='no valid vibration chunk'):
+        bags.read_vibration_bag(two, topic='/b/vibration')
+
+
 @pytest.mark.parametrize('name', ['talker_sqlite3', 'talker_mcap'])
 def test_real_rosbag2_bags_read_all_messages(name):
     path = _real_bag(name)

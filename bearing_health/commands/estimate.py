@@ -24,11 +24,16 @@ def run(args):
     recording = sources.read_input(args.input, channel=args.channel, fs_hz=args.fs)
     result = estimate_recording(recording, **estimate_arguments(args))
     data = result.to_dict()
+    read = {'channel': recording.channel, 'source': recording.source,
+            'duration_s': len(recording.signal) / recording.fs_hz}
     if args.json:
-        print(json.dumps(data))
+        print(json.dumps({**data, 'input': read}))
         return 0
     print(f'{args.input}: {result.level}  fault: {result.fault_type}'
           f'{" (confidence %.2f)" % result.detection_confidence if result.fault_detected else ""}')
+    print(f'  read {read["duration_s"]:.3g} s at {recording.fs_hz:g} Hz'
+          f'{", channel " + str(recording.channel) if recording.channel else ""}'
+          f'{" from " + str(recording.source) if "(" in str(recording.source) else ""}')
     if math.isfinite(result.shaft_hz):
         print(f'  shaft {result.shaft_hz:.3f} Hz, BPFO {result.bpfo_hz:.3f} Hz')
     elif (result.extra or {}).get('speed_readings_rpm') is not None:
