@@ -1321,6 +1321,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     try:
         r_short, r_long, states = predicted_frequency_ratios(
             bearing, load_n, short_angle, opt.defect_centre_angle_rad, opt.defect_depth_m)
+    except ParameterError:
+        return AliasingDecision(None, 0.0, evidence,
+                                f'no quasi-static prediction: a {math.degrees(short_angle):.2g} '
+                                f'deg spall leaves no element unloaded at {load_n:g} N')
     except BearingHealthError as exc:
         return AliasingDecision(None, 0.0, evidence, f'no quasi-static prediction: {exc}')
     evidence.update(states)

@@ -198,6 +198,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     x = sig.check_signal(recording.signal, fs)
     max_n = int(opt.max_analysis_s * fs)
     if x.size > max_n:
+        notes.append(f'first {opt.max_analysis_s:g} s of {x.size / fs:.3g} s analysed '
+                     f'(max_analysis_s)')
         x = x[:max_n]
     if shaft_hz is None:
         shaft_hz = recording.shaft_hz

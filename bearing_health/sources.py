@@ -119,20 +119,27 @@ def _read_npz(path, channel):
 
 
 def _read_wav(path, channel):
+    import warnings
     from scipy.io import wavfile
     try:
-        rate, data = wavfile.read(path)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always', wavfile.WavFileWarning)
+            rate, data = wavfile.read(path)
     except (ValueError, OSError) as error:
         raise InputFormatError(f'{path}: not a readable WAV file ({error})') from None
+    source = str(path)
+    if caught:  # e.g. a file cut short: what was read is kept, and said
+        source += f' (WAV: {caught[0].message})'
     data = np.asarray(data)
+    count = data.shape[1] if data.ndim == 2 else 1
+    index = 0 if channel is None else _int_channel(channel, count, path)
     if data.ndim == 2:
-        index = 0 if channel is None else _int_channel(channel, data.shape[1], path)
         data = data[:, index]
     if data.dtype.kind in 'iu':
         info = np.iinfo(data.dtype)
         data = data.astype(np.float64) / max(abs(info.min), info.max)
     return Recording(signal=data.astype(np.float64), fs_hz=float(rate),
-                     channel=str(channel or 'wav'), source=str(path))
+                     channel=f'{index} of {count}' if count > 1 else 'wav', source=source)
 
 
 def _int_channel(channel, count, path):

@@ -130,3 +130,19 @@ def test_folder_that_is_not_a_bag_says_so(tmp_path):
     (tmp_path / 'notes.txt').write_text('x')
     with pytest.raises(InputFormatError, match='not a rosbag2 bag'):
         sources.read_input(tmp_path)
+
+
+def test_wav_channels_and_a_file_cut_short(tmp_path):
+    from scipy.io import wavfile
+    x = (np.sin(np.arange(4000) * 0.3) * 1e4).astype(np.int16)
+    mono, stereo = tmp_path / 'm.wav', tmp_path / 's.wav'
+    wavfile.write(mono, 8000, x)
+    wavfile.write(stereo, 8000, np.column_stack([x, -x]))
+    assert sources.read_input(stereo, channel='1').signal[1] < 0
+    assert sources.read_input(stereo).channel == '0 of 2'
+    with pytest.raises(InputFormatError, match='channels 0..0'):
+        sources.read_input(mono, channel='DE')  # a mono file has no named channel
+    cut = tmp_path / 'cut.wav'
+    cut.write_bytes(mono.read_bytes()[:3000])
+    rec = sources.read_input(cut)
+    assert 0 < rec.signal.size < x.size and 'WAV:' in rec.source
