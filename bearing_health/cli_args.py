@@ -1,6 +1,7 @@
 """Argument helpers shared by the subcommands: bearing selection and numeric option types."""
 
 import argparse
+import re
 
 from bearing_health import bearing as bearing_module
 from bearing_health.bearing import preset
@@ -27,6 +28,20 @@ def number(low=None, high=None, low_inclusive=True, high_inclusive=True, integer
 
     parse.__name__ = 'integer' if integer else 'number'
     return parse
+
+
+# ROS 2 topic names (design "Topic and Service name mapping"): tokens of letters, digits and
+# underscores not starting with a digit, joined by single slashes; absolute, relative or ~.
+_TOPIC = re.compile(r'(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*')
+
+
+def topic_name(text):
+    """Argparse ``type`` for a ROS 2 topic name; failures say the rule."""
+    if not _TOPIC.fullmatch(text) or '__' in text:
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a ROS 2 topic name (tokens of letters, digits and _ not starting '
+            f'with a digit, joined by single /; no __)')
+    return text
 
 
 def add_bearing_arguments(parser, default=bearing_module.DEFAULT_PRESET):

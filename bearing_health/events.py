@@ -893,7 +893,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
             if not near.size or near.max() < opt.coherent_entry_level * sigma:
                 raise SignalError('no de-stress follows the entry reading before the exit: '
                                   'the entry-to-exit gap is not resolved at '
-                                  f'{fs_hz:g} Hz')
+                                  f'{fs_hz:g} Hz (a short spall at high speed, or one outside '
+                                  'the load zone, where the element carries little load)')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
         exit_i = _exit_onset(burst, *_past_release(exit_k, entry_i, burst,

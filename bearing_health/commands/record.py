@@ -3,7 +3,7 @@
 import time
 
 from bearing_health.bags import STORAGES
-from bearing_health.cli_args import number
+from bearing_health.cli_args import number, topic_name
 
 NAME = 'record'
 HELP = ('record ROS 2 topics into a rosbag2 bag (mcap or sqlite3): raw CDR subscriptions '
@@ -12,7 +12,7 @@ HELP = ('record ROS 2 topics into a rosbag2 bag (mcap or sqlite3): raw CDR subsc
 
 def add_arguments(parser):
     """Declare the options."""
-    parser.add_argument('--topic', action='append', required=True,
+    parser.add_argument('--topic', action='append', required=True, type=topic_name,
                         help='topic to record (repeat for several); relative names use '
                              'the namespace given by --ros-args')
     parser.add_argument('--out', required=True, help='new bag folder')
