@@ -228,8 +228,11 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
     decisions = []
     for band in (kurt.band_hz, None):
-        env = sig.squared_envelope_rfft(spectrum, whitened.size, fs, band)
-        freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
+        env, env_fs = (sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
+                                                      max_env_hz)
+                       if band is not None else
+                       (sig.squared_envelope_rfft(spectrum, whitened.size, fs), fs))
+        freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
                                            threshold_db=opt.detection_threshold_db), band))
     decision, band = max(decisions, key=lambda d: max(s.score_db for s in d[0].scores.values()))
@@ -396,8 +399,9 @@ def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, res
     the speed gave the wrong fault type or none. A healthy bearing's varying compliance
     makes a ball-pass comb too. So only the strongest comb and its three readings are said.
     """
-    env = sig.squared_envelope_rfft(spectrum, whitened.size, fs, kurt.band_hz)
-    freqs, amp = sig.envelope_spectrum(env, fs, max_hz=max_env_hz)
+    env, env_fs = sig.squared_envelope_decimated(spectrum, whitened.size, fs, kurt.band_hz,
+                                                 max_env_hz)
+    freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
     f0, score = det.strongest_comb(freqs, amp, 2.0, max_env_hz / 4.0)
     ratios = fault_frequencies(bearing, 1.0)
     readings = {det.OUTER_RACE: f0 / ratios.bpfo_hz, det.INNER_RACE: f0 / ratios.bpfi_hz,

@@ -245,6 +245,30 @@ def squared_envelope_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     return np.abs(analytic_band_rfft(spectrum, n, fs_hz, band_hz, taper)) ** 2
 
 
+def squared_envelope_decimated(spectrum, n, fs_hz, band_hz, max_hz):
+    """
+    Return ``(envelope, rate_hz)``: the squared envelope of a band at a reduced rate.
+
+    The band's bins, moved to baseband, give the complex envelope at ``rate_hz`` = ``fs_hz`` x
+    m / n with m the fast FFT length of at least twice the band's bin count and of 2.2
+    ``max_hz`` (the envelope spectrum wanted). Its squared magnitude spans +-the bandwidth, so
+    it is sampled without aliasing, and its spectrum up to ``max_hz`` matches that of
+    :func:`squared_envelope_rfft` bin for bin, at a fraction of the cost.
+    """
+    spectrum = np.asarray(spectrum)
+    freqs = np.arange(spectrum.size) * (fs_hz / n)
+    lo_bin = int(np.searchsorted(freqs, max(band_hz[0], 0.0), side='right'))
+    hi_bin = int(np.searchsorted(freqs, band_hz[1], side='right'))
+    m = sp_fft.next_fast_len(max(2 * (hi_bin - lo_bin), int(math.ceil(2.2 * max_hz * n / fs_hz)),
+                                 16))
+    if m >= n:
+        return squared_envelope_rfft(spectrum, n, fs_hz, band_hz), fs_hz
+    base = np.zeros(m, dtype=np.complex128)
+    base[:hi_bin - lo_bin] = 2.0 * spectrum[lo_bin:hi_bin]
+    c = sp_fft.ifft(base)
+    return (c.real ** 2 + c.imag ** 2) * (m / n) ** 2, fs_hz * m / n
+
+
 def squared_envelope(x, fs_hz, band_hz=None):
     """Squared envelope |analytic band signal|^2 of ``x`` (mean removed) at the full rate."""
     x = np.asarray(x, dtype=np.float64)

@@ -6,6 +6,7 @@ from bearing_health import signal as sig
 from bearing_health.errors import SignalError
 import numpy as np
 import pytest
+from scipy import fft as sp_fft
 from scipy import signal as sps
 
 
@@ -67,6 +68,21 @@ def test_squared_envelope_of_modulated_carrier():
     assert np.allclose(env[1000:-1000], expected[1000:-1000], rtol=0.02, atol=0.02)
     freqs, amp = sig.envelope_spectrum(env, fs, max_hz=200.0)
     assert abs(freqs[np.argmax(amp)] - 37.0) < 1.0
+
+
+def test_the_decimated_squared_envelope_has_the_full_rate_envelope_spectrum():
+    rng = np.random.default_rng(4)
+    fs, n = 20000.0, 30000
+    x = rng.normal(size=n)
+    x[::173] += 15.0  # an impulse train at 115.6 Hz
+    spectrum = sp_fft.rfft(x)
+    for band in ((2000.0, 3000.0), (1000.0, 9000.0), (6000.0, 6300.0)):
+        full = sig.envelope_spectrum(sig.squared_envelope_rfft(spectrum, n, fs, band), fs, 600.0)
+        env, rate = sig.squared_envelope_decimated(spectrum, n, fs, band, 600.0)
+        assert rate < fs and env.size == round(n * rate / fs)
+        freqs, amp = sig.envelope_spectrum(env, rate, 600.0)
+        np.testing.assert_array_equal(freqs, full[0])
+        np.testing.assert_allclose(amp, full[1], atol=1e-3 * full[1].max())
 
 
 def test_angular_resample_makes_a_chirp_periodic_in_angle():
