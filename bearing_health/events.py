@@ -338,17 +338,17 @@ def _exit_onset(burst, k, after=None):
 
     The zero-phase band spreads an impulse ahead of its onset by its kernel's lead at the
     threshold's level relative to the impulse (an impulse rises at once): the lead is read at
-    the arrival's onset level relative to its own peak. With the deconvolution, an impulse
-    found earlier in the arrival (:func:`_impulses`: a light first touch that the band merged
-    with a stronger bounce) is the onset. ``after`` (index, :func:`_past_release`): the
-    arrival opens with the release transient up to there, and the first impulse after it is
-    the onset when one after it is stronger than all before it.
+    the arrival's onset level relative to its first impulse (:func:`_first_impulse_fraction`).
+    With the deconvolution, an impulse found earlier in the arrival (:func:`_impulses`) is the
+    onset. ``after`` (index, :func:`_past_release`): the arrival opens with the release
+    transient up to there, and the first impulse after it is the onset when one after it is
+    stronger than all before it.
     """
     onset, peak, level = burst.parts[k]
     first = onset
     if peak > level and burst.lead_correction > 0.0:
         onset += burst.lead_correction * _kernel_lead(
-            burst.kernel, (level - burst.base) / (peak - burst.base))
+            burst.kernel, _first_impulse_fraction(burst, k))
     if not burst.deconvolve:
         return onset
     impulses = [(t, a) for t, a in _impulses(burst, first, level - burst.base) if t >= first]
@@ -388,6 +388,45 @@ def _impulses(burst, first, threshold, max_impulses=12):
         residual = residual - power * np.interp(times - t, lags, kernel, left=0.0, right=0.0)
         found.append((t, power))
     return found
+
+
+def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
+    """
+    Return arrival ``k``'s onset level as a share of its first impulse, from its leading edge.
+
+    A re-stress arrival can be several impulses that the band merges (Singh et al. 2014): a
+    light first touch, then stronger bounces. The lead then belongs to the first impulse, not
+    to the arrival's peak. An isolated impulse's edge follows the band kernel, whose flank
+    climbs ``ratio`` times in less time far below its peak than near it: the time the edge
+    takes from the onset level to ``ratio`` times it (above the noise) gives the share ``m``
+    of the first impulse at the onset, with lead(m) - lead(ratio m) equal to that time. The
+    share lies between the onset level relative to the arrival's peak (one impulse there) and
+    1 / ``ratio``. Read on the burst's first arrival only, whose edge rises from the noise.
+    """
+    energy, kernel, base = burst.energy, burst.kernel, burst.base
+    onset, peak, level = burst.parts[k]
+    lowest = (level - base) / (peak - base)
+    if k > 0 or ratio * lowest >= 1.0:  # (after a valley the edge rises from another's tail)
+        return lowest
+    upper = base + ratio * (level - base)
+    end = burst.stop if k + 1 >= len(burst.parts) else int(math.floor(burst.parts[k + 1][0]))
+    i = int(math.floor(onset)) + 1
+    while i < end and energy[i] < upper:
+        i += 1
+    if energy[i] < upper:
+        return lowest
+    rise = _crossing(energy, i, upper) - onset
+    shares = np.geomspace(lowest, 1.0 / ratio, grid)
+    climbs = np.array([_kernel_lead(kernel, m) - _kernel_lead(kernel, ratio * m)
+                       for m in shares])
+    if rise <= climbs[0]:
+        return lowest
+    past = np.nonzero(climbs >= rise)[0]
+    if past.size == 0:
+        return 1.0 / ratio
+    j = int(past[0])  # first share whose climb reaches the edge's rise time
+    f = (rise - climbs[j - 1]) / (climbs[j] - climbs[j - 1])
+    return float(shares[j - 1] * (shares[j] / shares[j - 1]) ** f)
 
 
 def _past_release(k, entry_i, burst, release_n):

@@ -208,8 +208,13 @@ def test_a_light_first_touch_merged_with_its_bounce_is_read_at_its_own_time():
     peaks = [(101, 10.0), (104, 100.0)]
     assert len(_merged_burst(peaks, True).parts) == 1
     assert ev._exit_onset(_merged_burst(peaks, True), 0) == pytest.approx(101.0, abs=0.5)
-    # Without the deconvolution the lead is taken against the arrival's peak: read late.
-    assert ev._exit_onset(_merged_burst(peaks, False), 0) > 101.5
+    # Without the deconvolution the edge's slow climb still says the onset level is a larger
+    # share of a weaker first impulse than of the peak: a smaller lead, an earlier reading.
+    burst = _merged_burst(peaks, False)
+    onset, peak, level = burst.parts[0]
+    share = ev._first_impulse_fraction(burst, 0)
+    assert share > (level - burst.base) / (peak - burst.base)
+    assert ev._exit_onset(burst, 0) < 104.0
 
 
 def test_deconvolution_finds_the_impulses_above_the_threshold_only():
