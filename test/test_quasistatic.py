@@ -271,8 +271,10 @@ def test_hard_operating_points_converge_and_balance(name, clearance_m, load_n, d
     (lambda: solve_equilibrium(B6205, -10.0), 'load_n'),
     (lambda: solve_equilibrium(B6205, 0.0), 'load_n'),
     (lambda: solve_equilibrium(B6205.with_clearance(20e-6), 0.0), 'radial_clearance_m'),
-    (lambda: OuterRaceDefect.from_mm(3.0, -0.3), 'depth_m'),
-    (lambda: OuterRaceDefect.from_mm(-3.0, 0.3), 'length_m'),
+    # from_mm names the millimetre arguments it was given; the SI fields name themselves.
+    (lambda: OuterRaceDefect.from_mm(3.0, -0.3), 'depth_mm'),
+    (lambda: OuterRaceDefect.from_mm(-3.0, 0.3), 'length_mm'),
+    (lambda: OuterRaceDefect(length_m=-3e-3, depth_m=3e-4), 'length_m'),
     (lambda: solve_equilibrium(B6205, 1000.0, defect=OuterRaceDefect.from_mm(80.0, 0.3)),
      'length_m'),
     (lambda: stiffness_sweep(B6205, 1000.0, OuterRaceDefect.from_mm(75.0, 0.3)), 'length_m'),

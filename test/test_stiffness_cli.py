@@ -82,8 +82,9 @@ def test_plot_with_json_keeps_stdout_pure_json(tmp_path, capsys):
 @pytest.mark.parametrize('args, field', [
     (['--load-n', '-1'], '--load-n'),
     (['--load-n', '0', '--clearance-um', '10'], 'radial_clearance_m'),
-    (['--load-n', '1000', '--defect-length-mm', '-3'], 'length_m'),
-    (['--load-n', '1000', '--defect-length-mm', '3', '--defect-depth-mm', '-0.3'], 'depth_m'),
+    (['--load-n', '1000', '--defect-length-mm', '-3'], 'length_mm = -3'),
+    (['--load-n', '1000', '--defect-length-mm', '3', '--defect-depth-mm', '-0.3'],
+     'depth_mm = -0.3'),
     (['--load-n', '1000', '--defect-length-mm', '80'], 'length_m'),
     (['--load-n', '1000', '--defect-depth-mm', '0.3'], 'defect_length_mm'),
     (['--load-n', '1000', '--cage-steps', '0'], '--cage-steps'),
