@@ -189,8 +189,8 @@ def _read_csv(path, channel):
             fs = fs or 1.0 / float(np.median(dt))
     data_cols = [i for i in range(table.shape[1]) if i != time_col]
     if not data_cols:
-        raise InputFormatError(f'{path}: its one column ({columns[0]}) rises steadily: a time '
-                               f'axis, not vibration samples')
+        raise InputFormatError(f'{path}: its one column ({columns[0]}) is a time axis (by its '
+                               f'name or its steady rise), not vibration samples')
     if channel is None:
         index = data_cols[0]
     elif str(channel) in columns and columns.index(str(channel)) in data_cols:
