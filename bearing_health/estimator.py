@@ -228,10 +228,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
     decisions = []
     for band in (kurt.band_hz, None):
-        env, env_fs = (sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
-                                                      max_env_hz)
-                       if band is not None else
-                       (sig.squared_envelope_rfft(spectrum, whitened.size, fs), fs))
+        env, env_fs = sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
+                                                     max_env_hz)
         freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
                                            threshold_db=opt.detection_threshold_db), band))

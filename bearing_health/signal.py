@@ -214,6 +214,14 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
 
 # --- envelopes ------------------------------------------------------------------------------
 
+def _band_bins(size, n, fs_hz, band_hz):
+    """Return the rfft bins ``[lo, hi)`` of a band (None: all positive frequencies)."""
+    freqs = np.arange(size) * (fs_hz / n)
+    lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
+    return (int(np.searchsorted(freqs, max(lo, 0.0), side='right')),
+            int(np.searchsorted(freqs, hi, side='right')))
+
+
 def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     """
     Return the complex analytic signal (length ``n``) of the band ``band_hz`` from an rfft.
@@ -225,10 +233,7 @@ def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     keeps the time-domain sidelobes of a brick-wall band (sinc, -13 dB) off event onsets.
     """
     spectrum = np.asarray(spectrum)
-    freqs = np.arange(spectrum.size) * (fs_hz / n)
-    lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
-    lo_bin = int(np.searchsorted(freqs, max(lo, 0.0), side='right'))
-    hi_bin = int(np.searchsorted(freqs, hi, side='right'))
+    lo_bin, hi_bin = _band_bins(spectrum.size, n, fs_hz, band_hz)
     full = np.zeros(n, dtype=np.complex128)
     gain = np.full(max(hi_bin - lo_bin, 0), 2.0)
     edge = int(taper * gain.size)
@@ -253,12 +258,11 @@ def squared_envelope_decimated(spectrum, n, fs_hz, band_hz, max_hz):
     m / n with m the fast FFT length of at least twice the band's bin count and of 2.2
     ``max_hz`` (the envelope spectrum wanted). Its squared magnitude spans +-the bandwidth, so
     it is sampled without aliasing, and its spectrum up to ``max_hz`` matches that of
-    :func:`squared_envelope_rfft` bin for bin, at a fraction of the cost.
+    :func:`squared_envelope_rfft` bin for bin, at a fraction of the cost. A band too wide to
+    gain (``band_hz`` None: every positive frequency) is returned at the full rate.
     """
     spectrum = np.asarray(spectrum)
-    freqs = np.arange(spectrum.size) * (fs_hz / n)
-    lo_bin = int(np.searchsorted(freqs, max(band_hz[0], 0.0), side='right'))
-    hi_bin = int(np.searchsorted(freqs, band_hz[1], side='right'))
+    lo_bin, hi_bin = _band_bins(spectrum.size, n, fs_hz, band_hz)
     m = sp_fft.next_fast_len(max(2 * (hi_bin - lo_bin), int(math.ceil(2.2 * max_hz * n / fs_hz)),
                                  16))
     if m >= n:

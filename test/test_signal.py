@@ -83,6 +83,10 @@ def test_the_decimated_squared_envelope_has_the_full_rate_envelope_spectrum():
         freqs, amp = sig.envelope_spectrum(env, rate, 600.0)
         np.testing.assert_array_equal(freqs, full[0])
         np.testing.assert_allclose(amp, full[1], atol=1e-3 * full[1].max())
+    # Every positive frequency: nothing to gain, the full-rate envelope itself.
+    env, rate = sig.squared_envelope_decimated(spectrum, n, fs, None, 600.0)
+    assert rate == fs
+    np.testing.assert_array_equal(env, sig.squared_envelope_rfft(spectrum, n, fs))
 
 
 def test_angular_resample_makes_a_chirp_periodic_in_angle():
