@@ -429,9 +429,11 @@ def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
     return float(shares[j - 1] * (shares[j] / shares[j - 1]) ** f)
 
 
-def _past_release(k, entry_i, burst, release_n):
+def _past_release(k, exit_i, entry_i, burst, release_n):
     """
     Return ``(k, after)``: the exit arrival and impulse past the release transient.
+
+    ``exit_i`` is arrival ``k``'s reading (:func:`_exit_onset`).
 
     The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
     model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
@@ -444,7 +446,7 @@ def _past_release(k, entry_i, burst, release_n):
     parts = burst.parts
     tolerance = max(2.0, 0.2 * release_n)
     release = entry_i + release_n
-    if abs(_exit_onset(burst, k) - release) > tolerance:
+    if abs(exit_i - release) > tolerance:
         return k, None
     if k + 1 < len(parts) and parts[k][1] < max(part[1] for part in parts[k + 1:]):
         return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
@@ -897,8 +899,9 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   'the load zone, where the element carries little load)')
         entry_i = coherent if coherent is not None else entry_i
     if opt.release_s:
-        exit_i = _exit_onset(burst, *_past_release(exit_k, entry_i, burst,
-                                                   opt.release_s * fs_hz))
+        moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
+        if moved != (exit_k, None):
+            exit_i = _exit_onset(burst, *moved)
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:

@@ -170,11 +170,11 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
                       ev._arrivals(energy, onset, 110, level))
     assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=1.0)
     # The element leaves the entry corner 10 samples after an entry at 90: skip that arrival.
-    moved = ev._past_release(0, 90.0, burst, 10.0)
+    moved = ev._past_release(0, ev._exit_onset(burst, 0), 90.0, burst, 10.0)
     assert moved[1] is None
     assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
-    assert ev._past_release(0, 90.0, burst, 30.0) == (0, None)
+    assert ev._past_release(0, ev._exit_onset(burst, 0), 90.0, burst, 30.0) == (0, None)
 
 
 def test_a_release_merged_with_the_exit_is_skipped_to_the_first_impulse_after_it():
@@ -182,13 +182,13 @@ def test_a_release_merged_with_the_exit_is_skipped_to_the_first_impulse_after_it
     burst = _merged_burst([(100, 10.0), (104, 40.0), (108, 100.0)], True)
     assert len(burst.parts) == 1
     assert ev._exit_onset(burst, 0) == pytest.approx(100.0, abs=0.5)
-    k, after = ev._past_release(0, 90.0, burst, 10.0)
+    k, after = ev._past_release(0, ev._exit_onset(burst, 0), 90.0, burst, 10.0)
     assert (k, after) == (0, pytest.approx(102.0))
     assert ev._exit_onset(burst, k, after) == pytest.approx(104.0, abs=0.5)
     # A "release" stronger than all that follows is the exit contact itself: kept.
     burst = _merged_burst([(100, 100.0), (104, 40.0)], True, stop=100)
-    assert ev._exit_onset(burst, *ev._past_release(0, 90.0, burst, 10.0)) == \
-        pytest.approx(100.0, abs=0.5)
+    moved = ev._past_release(0, ev._exit_onset(burst, 0), 90.0, burst, 10.0)
+    assert ev._exit_onset(burst, *moved) == pytest.approx(100.0, abs=0.5)
 
 
 def _merged_burst(peaks, deconvolve, level=4.0, stop=None):
