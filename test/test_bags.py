@@ -51,18 +51,25 @@ def test_storages_hold_the_same_messages(tmp_path):
     assert len(mcap) == 10 and mcap == sqlite
 
 
+def _write_messages(path, topic, messages, empty_topics=()):
+    """Write raw chunk messages on ``topic`` into a new bag (after topics left empty)."""
+    writer = bags.open_writer(path, 'mcap')
+    for name in empty_topics:
+        bags.add_topic(writer, name, chunks.MSGTYPE)
+    connection = bags.add_topic(writer, topic, chunks.MSGTYPE)
+    for message in messages:
+        writer.write(connection, message.timestamp_ns, message.data)
+    writer.close()
+
+
 def test_gaps_give_longest_contiguous_run(tmp_path):
     recording = _recording(n=10_000)
     full = tmp_path / 'full'
     bags.write_vibration_bag(recording, full, chunk_samples=1000)
     holed = tmp_path / 'holed'
-    writer = bags.open_writer(holed, 'mcap')
-    connection = bags.add_topic(writer, '/line1/vibration', chunks.MSGTYPE)
     kept = [message for index, message in enumerate(bags.iter_raw_messages(full))
             if index != 2]
-    for message in kept + kept[-2:]:
-        writer.write(connection, message.timestamp_ns, message.data)
-    writer.close()
+    _write_messages(holed, '/line1/vibration', kept + kept[-2:])
     back = bags.read_vibration_bag(holed)
     np.testing.assert_array_equal(back.signal, recording.signal[3000:])
     assert 'longest contiguous run' in back.source
@@ -73,12 +80,8 @@ def test_the_first_vibration_topic_with_chunks_is_read_and_the_others_named(tmp_
     full = tmp_path / 'full'
     bags.write_vibration_bag(recording, full, chunk_samples=1000)
     two = tmp_path / 'two'
-    writer = bags.open_writer(two, 'mcap')
-    bags.add_topic(writer, '/b/vibration', chunks.MSGTYPE)  # named first, but empty
-    data = bags.add_topic(writer, '/a/accel', chunks.MSGTYPE)
-    for message in bags.iter_raw_messages(full):
-        writer.write(data, message.timestamp_ns, message.data)
-    writer.close()
+    _write_messages(two, '/a/accel', bags.iter_raw_messages(full),
+                    empty_topics=['/b/vibration'])  # named ...vibration, but empty
     back = bags.read_vibration_bag(two)
     np.testing.assert_array_equal(back.signal, recording.signal)
     assert back.source.startswith(f'{two}:/a/accel') and '/b/vibration' in back.source
