@@ -1,6 +1,7 @@
 """Exception types of bearing_health: every bad input names the field and its allowed range."""
 
 import math
+from pathlib import Path
 
 
 class BearingHealthError(Exception):
@@ -72,3 +73,20 @@ def finite_or_none(value):
     except (TypeError, ValueError):
         return None
     return number if math.isfinite(number) else None
+
+
+def require_output_file(path, suffixes, option, what):
+    """
+    Return ``path`` as a Path for a new ``what`` file; raise unless it can be written.
+
+    The suffix must be one of ``suffixes`` and the folder must exist (nothing is created): an
+    output option ``option`` fails at once, before any work, with one line.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in suffixes:
+        raise InputFormatError(f'{option} {path}: unknown {what} format {suffix or "(none)"!r}; '
+                               f'use {" or ".join(suffixes)}')
+    if not path.parent.is_dir():
+        raise InputFormatError(f'{option} {path}: folder {path.parent} does not exist')
+    return path

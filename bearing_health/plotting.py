@@ -11,7 +11,6 @@ on an Agg canvas, so the helpers work in nodes, tests and CI without a display. 
 """
 
 import math
-from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -56,13 +55,8 @@ def new_figure(rows=1, columns=1, width_in=8.0, height_in=None, sharex=True, tit
 
 def check_png_path(path, option='--plot'):
     """Return ``path`` as a Path; raise InputFormatError unless a .png in an existing folder."""
-    from bearing_health.errors import InputFormatError
-    path = Path(path)
-    if path.suffix.lower() != '.png':
-        raise InputFormatError(f'{option} {path}: must end in .png')
-    if not path.parent.is_dir():
-        raise InputFormatError(f'{option} {path}: folder {path.parent} does not exist')
-    return path
+    from bearing_health.errors import require_output_file
+    return require_output_file(path, ('.png',), option, 'plot')
 
 
 def save_png(fig, path, dpi=DEFAULT_DPI):

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from bearing_health import signal as bh_signal
 from bearing_health.bearing import fault_frequencies
-from bearing_health.errors import finite_or_none, InputFormatError, ParameterError
+from bearing_health.errors import finite_or_none, ParameterError, require_output_file
 import numpy as np
 
 REPORT_SUFFIXES = ('.png', '.html', '.htm')
@@ -930,14 +930,7 @@ figure{{margin:1em 0}}img{{max-width:100%}}</style></head><body>
 
 def check_output_path(path):
     """Raise :class:`InputFormatError` unless ``path`` is .png/.html in an existing folder."""
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in REPORT_SUFFIXES:
-        raise InputFormatError(f'--out {path}: unknown report format {suffix or "(none)"!r}; '
-                               'use .png or .html')
-    if not path.parent.exists():
-        raise InputFormatError(f'--out {path}: folder {path.parent} does not exist')
-    return path
+    return require_output_file(path, REPORT_SUFFIXES, '--out', 'report')
 
 
 def write_report(data, path):

@@ -18,7 +18,8 @@ from pathlib import Path
 
 from bearing_health import bags, diagnostics
 from bearing_health.diagnostics import parse_value
-from bearing_health.errors import finite_or_none, InputFormatError, ParameterError
+from bearing_health.errors import (finite_or_none, InputFormatError, ParameterError,
+                                   require_output_file)
 from bearing_health.progress import Progress
 import numpy as np
 
@@ -291,12 +292,7 @@ def trend_png_bytes(data, dpi=90):
 
 def check_output_path(path):
     """Raise :class:`InputFormatError` unless ``path`` is a .png file in an existing folder."""
-    path = Path(path)
-    if path.suffix.lower() != '.png':
-        raise InputFormatError(f'--out {path}: the trend is written as .png')
-    if not path.parent.exists():
-        raise InputFormatError(f'--out {path}: folder {path.parent} does not exist')
-    return path
+    return require_output_file(path, ('.png',), '--out', 'trend')
 
 
 def render_trend_png(data, path):

@@ -146,3 +146,14 @@ def test_wav_channels_and_a_file_cut_short(tmp_path):
     cut.write_bytes(mono.read_bytes()[:3000])
     rec = sources.read_input(cut)
     assert 0 < rec.signal.size < x.size and 'WAV:' in rec.source
+
+
+def test_output_files_of_every_figure_kind_are_checked_the_same_way(tmp_path):
+    from bearing_health.errors import require_output_file
+    ok = require_output_file(tmp_path / 'a.PNG', ('.png',), '--out', 'trend')
+    assert ok == tmp_path / 'a.PNG'
+    with pytest.raises(InputFormatError, match=r"--out .*unknown trend format '.pdf'; use .png"):
+        require_output_file(tmp_path / 'a.pdf', ('.png',), '--out', 'trend')
+    with pytest.raises(InputFormatError, match='does not exist'):
+        require_output_file(tmp_path / 'no' / 'a.png', ('.png', '.html'), '--out', 'report')
+    assert not (tmp_path / 'no').exists()
