@@ -43,10 +43,10 @@ def simulate(seconds, defect_mm, seed=0):
     dynamics = pytest.importorskip('bearing_health.dynamics')
     from bearing_health.defect import OuterRaceDefect
     defect = OuterRaceDefect.from_mm(defect_mm, 0.3) if defect_mm else None
-    from bearing_health.nodes.vibration_source import DEFAULT_NOISE_RMS_M_S2
+    from bearing_health.dynamics.params import SENSOR_NOISE_FLOOR_M_S2
     params = dynamics.SimulationParams(bearing=BEARING, defect=defect, shaft_rpm=1800.0,
                                        radial_load_n=2000.0, fs_hz=FS, seed=seed,
-                                       noise_rms_m_s2=DEFAULT_NOISE_RMS_M_S2)
+                                       noise_rms_m_s2=SENSOR_NOISE_FLOOR_M_S2)
     return dynamics.Simulator(params), params
 
 

@@ -34,9 +34,6 @@ LIVE_SIMULATION = ('shaft_rpm', 'radial_load_n', 'defect_length_mm', 'defect_dep
                    'defect_angle_deg')
 
 
-DEFAULT_NOISE_RMS_M_S2 = SENSOR_NOISE_FLOOR_M_S2
-
-
 class VibrationSource(Node):
     """Publish simulated or recorded vibration as chunks at real-time pace."""
 
@@ -80,7 +77,7 @@ class VibrationSource(Node):
         self.snr_db = declare(self, 'snr_db', 0.0,
                               'added white noise, signal-to-noise dB (0 = use '
                               'noise_rms_m_s2 instead)', -40.0, 120.0, read_only=True)
-        self.noise_rms_m_s2 = declare(self, 'noise_rms_m_s2', DEFAULT_NOISE_RMS_M_S2,
+        self.noise_rms_m_s2 = declare(self, 'noise_rms_m_s2', SENSOR_NOISE_FLOOR_M_S2,
                                       'sensor and background noise floor, m/s^2 RMS (used '
                                       'when snr_db is 0; 0 = none)', 0.0, 1e4, read_only=True)
         self.seed = declare(self, 'seed', 0, 'random seed of the simulation', 0, 1 << 31,
