@@ -10,6 +10,7 @@ family above a threshold is the decision.
 """
 
 from dataclasses import dataclass, field
+import warnings
 
 from bearing_health.bearing import fault_frequencies
 import numpy as np
@@ -86,6 +87,30 @@ def _line_db(rel_db, freqs, f_hz, half_width_bins):
     return float(rel_db[b - half_width_bins:b + half_width_bins + 1].max())
 
 
+def _peaks_db(rel_db, freqs, lines_hz, half_width_bins):
+    """
+    Return the peak of ``rel_db`` within +-``half_width_bins`` of each line (NaN outside).
+
+    Vectorised over any array of line frequencies (hertz); the line measure of
+    :func:`score_family` and :func:`sideband_heights_db`.
+    """
+    bins = np.rint(np.asarray(lines_hz) / (freqs[1] - freqs[0])).astype(int)
+    valid = (bins - half_width_bins >= 1) & (bins + half_width_bins < rel_db.size)
+    clipped = np.clip(bins, half_width_bins, rel_db.size - 1 - half_width_bins)
+    peak = np.max(np.stack([rel_db[clipped + j] for j in range(-half_width_bins,
+                                                               half_width_bins + 1)]), axis=0)
+    return np.where(valid, peak, np.nan)
+
+
+def relative_db(freqs_hz, amplitude, bearing, shaft_hz):
+    """Return the envelope spectrum in dB above its local median background (detect_fault's)."""
+    freqs = np.asarray(freqs_hz, dtype=np.float64)
+    amp = np.asarray(amplitude, dtype=np.float64)
+    ftf_hz = fault_frequencies(bearing, shaft_hz).ftf_hz
+    background = _background(amp, freqs, max(ftf_hz, 8 * (freqs[1] - freqs[0])))
+    return 20.0 * np.log10((amp + 1e-30) / background)
+
+
 def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, tolerance,
                  half_width_bins=1):
     """
@@ -97,14 +122,10 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     df = freqs[1] - freqs[0]
     n_steps = max(3, int(2 * tolerance * base_hz * n_harmonics / (0.5 * df)) + 1)
     scales = np.linspace(1 - tolerance, 1 + tolerance, n_steps)
-    # Vectorised over scales and harmonics: the peak of rel_db within +-half_width_bins of
-    # each line (NaN where the window leaves the spectrum).
-    bins = np.rint(np.outer(scales, base_hz * np.arange(1, n_harmonics + 1)) / df).astype(int)
-    valid = (bins - half_width_bins >= 1) & (bins + half_width_bins < rel_db.size)
-    clipped = np.clip(bins, half_width_bins, rel_db.size - 1 - half_width_bins)
-    peak = np.max(np.stack([rel_db[clipped + j] for j in range(-half_width_bins,
-                                                               half_width_bins + 1)]), axis=0)
-    peak = np.where(valid, peak, np.nan)
+    # Vectorised over scales and harmonics (NaN where the window leaves the spectrum).
+    peak = _peaks_db(rel_db, freqs, np.outer(scales, base_hz * np.arange(1, n_harmonics + 1)),
+                     half_width_bins)
+    valid = np.isfinite(peak)
     counts = valid.sum(axis=1)
     if not np.any(counts):
         return FamilyScore(fault_type, -np.inf, np.nan, 1.0, ())
@@ -135,10 +156,8 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     of their kinematic positions. Returns a :class:`Detection`.
     """
     freqs = np.asarray(freqs_hz, dtype=np.float64)
-    amp = np.asarray(amplitude, dtype=np.float64)
     ff = fault_frequencies(bearing, shaft_hz)
-    background = _background(amp, freqs, max(0.5 * ff.ftf_hz * 2, 8 * (freqs[1] - freqs[0])))
-    rel_db = 20.0 * np.log10((amp + 1e-30) / background)
+    rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
     # Inner-race sidebands at +-f_s need the scale of the shaft speed, so pass it as such.
     families = {
         OUTER_RACE: (ff.bpfo_hz, 0.0),
@@ -166,6 +185,148 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     margin = 1.0 - np.exp(-max(best.score_db - runner.score_db, 0.0) / 4.0)
     confidence = float(np.clip(0.5 + 0.5 * above, 0, 1) * np.clip(0.4 + 0.6 * margin, 0, 1))
     return Detection(best.fault_type, confidence, best.frequency_hz, best.scale, scores)
+
+
+def sideband_heights_db(freqs_hz, rel_db, line_hz, spacings_hz, n_harmonics,
+                        half_width_bins=1):
+    """
+    Return the mean height (dB) of the +-s sidebands around k ``line_hz`` for each spacing s.
+
+    Harmonics k = 1..``n_harmonics``; ``rel_db`` is the envelope spectrum above its background
+    (:func:`relative_db`); each sideband is measured as :func:`score_family` measures a line.
+    """
+    freqs = np.asarray(freqs_hz, dtype=np.float64)
+    spacings = np.atleast_1d(np.asarray(spacings_hz, dtype=np.float64))
+    centres = line_hz * np.arange(1, n_harmonics + 1)
+    lines = np.concatenate([centres[None, :] - spacings[:, None],
+                            centres[None, :] + spacings[:, None]], axis=1)
+    peak = _peaks_db(rel_db, freqs, lines, half_width_bins)
+    with np.errstate(invalid='ignore'), warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN rows become -inf below
+        heights = np.nanmedian(peak, axis=1)
+    return np.where(np.isfinite(heights), heights, -np.inf)
+
+
+def sideband_spacing(freqs_hz, rel_db, line_hz, low_hz, high_hz, n_harmonics=3,
+                     half_width_bins=1):
+    """
+    Return ``(spacing_hz, height_db)``: the strongest sideband spacing of a line in a range.
+
+    Searches s in ``[low_hz, high_hz]`` in quarter-bin steps for the highest median +-s
+    sideband height around the line's first ``n_harmonics`` harmonics
+    (:func:`sideband_heights_db`); ``(nan, -inf)`` when no sideband lies in the spectrum.
+    """
+    freqs = np.asarray(freqs_hz, dtype=np.float64)
+    df = freqs[1] - freqs[0]
+    spacings = np.arange(max(low_hz, df), max(high_hz, low_hz) + 0.125 * df, 0.25 * df)
+    if spacings.size == 0:
+        return float('nan'), -np.inf
+    heights = sideband_heights_db(freqs, rel_db, line_hz, spacings, n_harmonics,
+                                  half_width_bins)
+    i = int(np.argmax(heights))
+    if not np.isfinite(heights[i]):
+        return float('nan'), -np.inf
+    return float(spacings[i]), float(heights[i])
+
+
+@dataclass(frozen=True)
+class SpeedCheck:
+    """
+    The sidebands of a found outer-race line that point to another family at another speed.
+
+    ``fault_type`` (inner race or ball) and ``shaft_hz`` are the reading the sidebands fit;
+    ``line_hz`` the found line, ``spacing_hz`` the sideband spacing, ``sideband_db`` their
+    median height above the background, ``given_db`` that of the sidebands at the given
+    shaft rate and ``median_db`` that of all spacings searched (an unmodulated line's).
+    """
+
+    fault_type: str
+    shaft_hz: float
+    given_shaft_hz: float
+    line_hz: float
+    spacing_hz: float
+    sideband_db: float
+    given_db: float
+    median_db: float
+
+
+# Sideband heights (dB) that say the line is modulated at the reading's spacing: above the
+# background, above the median spacing, and above the given shaft rate's sidebands (a real
+# outer-race line at the right speed may carry shaft-rate sidebands from unbalance or load
+# variation, e.g. CWRU's; a misread inner-race line carries none at the wrong rate). Margins
+# measured in README.md (known limits).
+SIDEBAND_THRESHOLD_DB = 15.0
+SIDEBAND_CONTRAST_DB = 8.0
+SIDEBAND_OVER_GIVEN_DB = 6.0
+# Sidebands closer than this (bins) sit in the line's own window and slip skirt.
+MIN_SIDEBAND_BINS = 6
+
+
+def speed_readings(freqs_hz, amplitude, bearing, shaft_hz, line_hz, speed_tolerance=0.015,
+                   n_harmonics=3):
+    """
+    Return a :class:`SpeedCheck` for each other reading of a line found as BPFO at shaft_hz.
+
+    The line is read as BPFI of a shaft rate s (sidebands at +-s) and as 2 BSF of a shaft rate
+    s (sidebands at +-FTF(s)); readings within ``speed_tolerance`` of ``shaft_hz``, or whose
+    sidebands would sit in the line's own window, are left out. Each gives the measured
+    sideband heights; :func:`check_speed` decides.
+    """
+    freqs = np.asarray(freqs_hz, dtype=np.float64)
+    df = freqs[1] - freqs[0]
+    rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
+    n = int(min(n_harmonics, (freqs[-1] - 2.2 * shaft_hz) // line_hz))
+    if n < 1:
+        return []
+
+    def near(spacing_hz):  # the spacing to the speed tolerance and half a bin
+        return sideband_spacing(freqs, rel_db, line_hz, spacing_hz * (1 - speed_tolerance)
+                                - 0.5 * df, spacing_hz * (1 + speed_tolerance) + 0.5 * df,
+                                n)[1]
+
+    # 0.2-2.2 times the given rate spans both readings' spacings for the presets.
+    broad = sideband_heights_db(freqs, rel_db, line_hz,
+                                np.arange(0.2 * shaft_hz, 2.2 * shaft_hz, 0.5 * df), n)
+    broad = broad[np.isfinite(broad)]
+    median_db = float(np.median(broad)) if broad.size else 0.0
+    given_db = near(shaft_hz)
+    unit = fault_frequencies(bearing, 1.0)
+    # The shaft rate each reading needs for this line, and its sideband spacing per shaft hertz.
+    readings = {INNER_RACE: (line_hz / unit.bpfi_hz, 1.0),
+                BALL: (line_hz / (2.0 * unit.bsf_hz), unit.ftf_hz)}
+    out = []
+    for fault_type, (reading_hz, per_shaft) in readings.items():
+        spacing_hz = reading_hz * per_shaft
+        if (abs(reading_hz / shaft_hz - 1.0) <= speed_tolerance
+                or spacing_hz < MIN_SIDEBAND_BINS * df):
+            continue
+        out.append(SpeedCheck(fault_type, float(reading_hz), float(shaft_hz), float(line_hz),
+                              float(spacing_hz), float(near(spacing_hz)), float(given_db),
+                              median_db))
+    return out
+
+
+def check_speed(freqs_hz, amplitude, bearing, shaft_hz, detection, speed_tolerance=0.015,
+                n_harmonics=3):
+    """
+    Check an outer-race decision's speed by the sidebands of its line; None when consistent.
+
+    An outer-race defect is stationary, so its BPFO lines carry no sidebands that follow the
+    defect; an inner-race defect turns with the shaft through the load zone and its BPFI lines
+    carry +-f_s sidebands, a rolling element's 2 BSF lines +-FTF (Randall & Antoni 2011,
+    MSSP 25, section 3). When the found line, read as BPFI (or 2 BSF) of a shaft rate that
+    differs from ``shaft_hz`` by more than ``speed_tolerance``, carries clear sidebands at the
+    spacing that reading predicts (:func:`speed_readings`), the given speed is wrong: the
+    strongest such reading is returned.
+    """
+    if detection.fault_type != OUTER_RACE or not np.isfinite(detection.fundamental_hz):
+        return None
+    fits = [r for r in speed_readings(freqs_hz, amplitude, bearing, shaft_hz,
+                                      detection.fundamental_hz, speed_tolerance, n_harmonics)
+            if r.sideband_db >= SIDEBAND_THRESHOLD_DB
+            and r.sideband_db - r.median_db >= SIDEBAND_CONTRAST_DB
+            and r.sideband_db - r.given_db >= SIDEBAND_OVER_GIVEN_DB]
+    return max(fits, key=lambda r: r.sideband_db) if fits else None
 
 
 def refine_frequency(freqs_hz, amplitude, f0_hz, n_harmonics=4, tolerance=0.005):

@@ -232,8 +232,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                                      max_env_hz)
         freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
-                                           threshold_db=opt.detection_threshold_db), band))
-    decision, band = max(decisions, key=lambda d: max(s.score_db for s in d[0].scores.values()))
+                                           threshold_db=opt.detection_threshold_db), band,
+                          (freqs, amp)))
+    decision, band, (freqs, amp) = max(decisions, key=lambda d: max(
+        s.score_db for s in d[0].scores.values()))
     result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
                        'exit_times_s': None}
     result.detection_confidence = decision.confidence
@@ -243,6 +245,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                     'family_scores_db': {k: v.score_db for k, v in decision.scores.items()},
                     'load_n': None, 'defect_size_mm_corrected_short': None,
                     'spectrum_band_hz': [0.0, 0.5 * fs] if band is None else list(band)}
+    # A wrong given speed can put an inner-race (or ball) line on BPFO: its sidebands say so.
+    wrong_speed = det.check_speed(freqs, amp, bearing, shaft_hz, decision, opt.speed_tolerance)
+    if wrong_speed is not None:
+        return _wrong_speed(wrong_speed, notes, result)
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -383,6 +389,37 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if not result.extra['one_spacing_decided']:
         notes.append(f'if longer than one element spacing it would be '
                      f'{size.corrected_unaliased_m * 1e3:.2f} mm')
+    result.message = '; '.join(notes)
+    return result
+
+
+def _wrong_speed(check, notes, result):
+    """
+    Refuse the outer-race reading when the line's sidebands fit another family at another speed.
+
+    The line sits on BPFO at the given speed, but its sidebands fit the inner-race BPFI (or
+    the ball's 2 BSF) of a shaft rate outside the speed tolerance
+    (:func:`bearing_health.detection.check_speed`): no fault type and no size is given, only
+    the evidence and the field to check.
+    """
+    given_rpm = 60.0 * check.given_shaft_hz
+    fit_rpm = 60.0 * check.shaft_hz
+    result.fault_detected = False
+    result.fault_type = det.NONE
+    result.detection_confidence = 0.0
+    result.level = LEVEL_WARN
+    result.extra['speed_check'] = {
+        'fitting_fault_type': check.fault_type, 'fitting_shaft_hz': check.shaft_hz,
+        'fitting_rpm': fit_rpm, 'line_hz': check.line_hz, 'sideband_spacing_hz':
+        check.spacing_hz, 'sideband_db': check.sideband_db, 'given_sideband_db': check.given_db,
+        'median_sideband_db': check.median_db}
+    family = {det.INNER_RACE: 'an inner-race', det.BALL: 'a rolling-element'}[check.fault_type]
+    notes.append(f'the given shaft speed looks wrong: the fault line at {check.line_hz:.1f} Hz, '
+                 f'BPFO at --rpm {given_rpm:.0f} (shaft_hz {check.given_shaft_hz:.4g} Hz), '
+                 f'carries sidebands at {check.spacing_hz:.1f} Hz ({check.sideband_db:.0f} dB '
+                 f'over the background; {check.given_db:.0f} dB at the given shaft rate): '
+                 f'{family} fault at {fit_rpm:.0f} rpm fits it; check the given speed (--rpm / '
+                 f'shaft_hz); no fault type or size given')
     result.message = '; '.join(notes)
     return result
 
