@@ -136,6 +136,9 @@ class PassEvents:
         Number of passes the recording should contain at the pass period.
     diagnostics : dict
         Other figures (ensemble waveforms, SNR).
+    floor_landing_s : float or None
+        Time from the de-stress onset to the element's landing on the spall's floor, seconds
+        (:func:`_floor_landing`); None: no landing seen (a deep spall, or a short one).
 
     """
 
@@ -151,6 +154,7 @@ class PassEvents:
     entry_strength: np.ndarray
     passes_expected: int
     diagnostics: dict = field(default_factory=dict)
+    floor_landing_s: float = None
 
     @property
     def passes_used(self):
@@ -452,6 +456,37 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
         return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
                                        burst.kernel), None
     return k, release + tolerance
+
+
+def _floor_landing(burst, lo, hi, level, factor=2.0):
+    """
+    Onset index of the element's landing on the spall's floor, between ``lo`` and ``hi``.
+
+    A spall shallower than the element's drop stops it on its floor (physics.md A3): the
+    landing is an impact of its own, after the release from the entry corner and before the
+    exit burst, with quiet rolling on the floor after it (the three-event path: entry,
+    landing, exit). It is the first rise of the ensemble above ``level`` there that stands
+    ``factor`` x above what the exit burst (from ``hi`` to its peak) spreads ahead of itself
+    through the zero-phase band kernel (:func:`_past_sidelobes`). None when there is none.
+    """
+    energy, kernel, mid = burst.energy, burst.kernel, burst.kernel.size // 2
+    i = max(int(math.ceil(lo)), 1)
+    hi = int(math.floor(hi))
+    later = np.arange(hi, burst.stop + 1)
+    while i < hi:
+        if energy[i] <= level:
+            i += 1
+            continue
+        end = i
+        while end < hi and energy[end] > level:
+            end += 1
+        top = i + int(np.argmax(energy[i:end]))
+        lags = np.clip(mid + top - later, 0, kernel.size - 1)
+        if later.size == 0 or energy[top] >= factor * float(np.max(energy[later]
+                                                                   * kernel[lags])):
+            return _crossing(energy, i, level)
+        i = end
+    return None
 
 
 def _kernel_lead_n(n, fs_hz, band_hz, fraction):
@@ -902,6 +937,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
+    landing_i = None
+    if opt.release_s:
+        # After the release (and its transient) and clear of the exit burst's own onset.
+        tolerance = max(2.0, 0.2 * opt.release_s * fs_hz)
+        landing_i = _floor_landing(burst, entry_i + opt.release_s * fs_hz + tolerance,
+                                   exit_i - quiet_n, level_hi)
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i
     if ensemble_gap_n < opt.min_gap_samples:
@@ -969,6 +1010,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         impact_band_hz=tuple(float(v) for v in impact_band_hz),
         entry_band_hz=tuple(float(v) for v in entry_band),
         exit_strength=strengths, entry_strength=entry_strength, passes_expected=expected,
+        floor_landing_s=None if landing_i is None else float((landing_i - entry_i) / fs_hz),
         diagnostics={'entry_snr': entry_snr, 'ensemble_low': p_lo, 'ensemble_impact': ens_hi,
                      'half_disagreement_s': half_disagreement_n / fs_hz,
                      'consistent': bool(half_disagreement_n <= max(3.0,

@@ -121,7 +121,9 @@ class PathCorrection:
     ``entry_pivot_rad``: the entry marker's angle from the de-stress onset (the release angle
     for a 'completion' marker, 0 for 'onset'); ``exit_shortfall_rad``: the angle between the
     strike and the exit edge; ``flight_m``: the free flight's path; ``drop_at_strike_m`` and
-    ``radial_speed_m_s``: the centre's drop and outward speed at the strike.
+    ``radial_speed_m_s``: the centre's drop and outward speed at the strike;
+    ``exit_shortfall_sd_rad``: the shortfall's spread when the element landed on the floor
+    before the strike (its height is then unknown within the depth; 0 otherwise).
     """
 
     entry_pivot_rad: float
@@ -129,6 +131,21 @@ class PathCorrection:
     flight_m: float
     drop_at_strike_m: float
     radial_speed_m_s: float = 0.0
+    exit_shortfall_sd_rad: float = 0.0
+
+
+def landed_shortfall_rad(bearing, depth_m, points=32):
+    """
+    Return ``(mean, sd)`` of the exit shortfall (rad) of an element that landed on the floor.
+
+    Once on the floor of a spall of ``depth_m`` the element rebounds between the floor and
+    the inner ring (the simulator's elements strike the exit corner at 0.25-0.85 x the depth
+    in 6 mm spalls, never at rest on the floor), so its height at the strike is taken as
+    uniform over the depth: the corner angle (A3 Delta(h)) averaged over it (midpoint rule).
+    """
+    angles = np.array([corner_angle_rad(bearing, (k + 0.5) / points * depth_m)
+                       for k in range(points)])
+    return float(angles.mean()), float(angles.std())
 
 
 def _corner_rate(bearing, omega_c, h_m):
@@ -222,25 +239,51 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     if entry_marker not in ENTRY_MARKERS:
         raise ParameterError('entry_marker', entry_marker, f'one of {ENTRY_MARKERS}')
     shaft_mass_kg = require_range('shaft_mass_kg', shaft_mass_kg, 0.0, 1e5, low_inclusive=False)
-    rho = 0.5 * bearing.pitch_diameter_m
     omega_c = cage_speed_rad_s(bearing, shaft_hz)
-    v = omega_c * rho
     ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
     gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
-    t_rel, h, speed, released = _full_release(bearing, omega_c, deflections, *ring)
+    t_rel = _full_release(bearing, omega_c, deflections, *ring)[0]
     phi_marker = omega_c * t_rel if entry_marker == 'completion' else 0.0
-    t_strike = (gap_angle + phi_marker) / omega_c
-    if t_rel > t_strike:  # struck while still pinched on the entry corner
-        t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_strike)
-    tau = max(t_strike - t_rel, 0.0) if released else 0.0
+    h, speed, tau = _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad,
+                          (gap_angle + phi_marker) / omega_c)
+    v = omega_c * 0.5 * bearing.pitch_diameter_m
+    if depth_m is not None and h > depth_m:  # landed on the floor before the strike
+        shortfall, spread = landed_shortfall_rad(bearing, depth_m)
+        return PathCorrection(phi_marker, shortfall, v * tau, corner_offset_m(bearing, shortfall),
+                              0.0, spread)
+    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h, speed)
+
+
+def _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad, t_s):
+    """
+    Return ``(h_m, speed_m_s, flight_s)``: the centre's drop in a deep spall at ``t_s``.
+
+    ``t_s`` counts from the de-stress onset: pinched on the entry corner to the release
+    (:func:`_release`), then the A3 free flight under centrifugal force and gravity.
+    """
+    t_rel, h, speed, released = _full_release(bearing, omega_c, deflections, *ring)
+    if t_rel > t_s:  # still pinched on the entry corner
+        t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_s)
+    tau = max(t_s - t_rel, 0.0) if released else 0.0
+    v = omega_c * 0.5 * bearing.pitch_diameter_m
     psi = -0.5 * math.pi + defect_centre_angle_rad
     g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
     accel = 2.0 * v * v / bearing.pitch_diameter_m + g_radial  # centrifugal + gravity
-    h = h + speed * tau + 0.5 * accel * tau * tau
-    speed += accel * tau
-    if depth_m is not None and h > depth_m:
-        h, speed = depth_m, 0.0  # on the floor
-    return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h, speed)
+    return h + speed * tau + 0.5 * accel * tau * tau, speed + accel * tau, tau
+
+
+def flight_drop_m(bearing, time_s, shaft_hz, deflections, defect_centre_angle_rad=0.0,
+                  shaft_mass_kg=1.0):
+    """
+    Drop (m) of the element centre ``time_s`` after the de-stress onset, in a deep spall.
+
+    The path model of :func:`path_correction` (physics.md A3): where an element lands on the
+    spall's floor at that time, this is the spall's depth (the three-event path: entry,
+    floor landing, exit).
+    """
+    omega_c = cage_speed_rad_s(bearing, shaft_hz)
+    ring = _ring_motion(bearing, deflections, defect_centre_angle_rad, shaft_mass_kg)
+    return _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad, time_s)[0]
 
 
 def hertz_impact_time_s(mass_kg, constant, exponent, approach_speed_m_s):
@@ -383,7 +426,9 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
                                    SHALLOW_FLOOR_M, defect_centre_angle_rad,
                                    shaft_mass_kg=shaft_mass_kg)[0]
         floor_m = 0.5 * abs(corr_m - floored)
-    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2)
+    landed_m = corr.exit_shortfall_sd_rad * bearing.outer_race_radius_m
+    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2
+                            + landed_m ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
@@ -391,7 +436,8 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,
         details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s,
-                 'event_timing_uncertainty_m': timing_m, 'depth_uncertainty_m': floor_m})
+                 'event_timing_uncertainty_m': timing_m, 'depth_uncertainty_m': floor_m,
+                 'landed_height_uncertainty_m': landed_m})
 
 
 def aliasing_decision(decision):

@@ -101,6 +101,29 @@ def test_cylindrical_roller_bearing(cache):
     assert abs(res.defect_size_mm - 3.0) < 0.5 * abs(res.defect_size_mm_baseline - 3.0)
 
 
+@pytest.mark.parametrize('depth_mm, rpm, load_n', [(0.3, 600, 2000), (0.2, 900, 2000)])
+def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm, load_n):
+    # A 6 mm spall shallower than the ball's drop: entry, landing on the floor, exit.
+    params = dynamics.SimulationParams(
+        bearing=preset('6205'), defect=OuterRaceDefect.from_mm(6.0, depth_mm), shaft_rpm=rpm,
+        radial_load_n=load_n, slip_fraction=0.01, snr_db=SNR_DB, seed=3)
+    rec = dynamics.simulate(params, 40.0 / (rpm / 60.0 * 0.4 * 9))
+    landed = estimate_recording(rec, decide_aliasing=False)
+    # Measured 0.30 and 0.20 mm deep, 6.02 and 5.19 mm long (deep path: +28 % at 0.3 mm).
+    assert landed.extra['depth_mm_from_landing'] == pytest.approx(depth_mm, rel=0.15)
+    assert 'lands on the spall floor' in landed.message
+    assert landed.defect_size_mm == pytest.approx(6.0, rel=0.10)
+    assert abs(landed.defect_size_mm - 6.0) < landed.uncertainty_mm * 2.0
+    # The same spall made deep: no landing, and the deep path sizes it.
+    params = dynamics.SimulationParams(
+        bearing=preset('6205'), defect=OuterRaceDefect.from_mm(6.0, 2.0), shaft_rpm=rpm,
+        radial_load_n=load_n, slip_fraction=0.01, snr_db=SNR_DB, seed=3)
+    deep = estimate_recording(dynamics.simulate(params, 40.0 / (rpm / 60.0 * 0.4 * 9)),
+                              decide_aliasing=False)
+    assert 'depth_mm_from_landing' not in deep.extra
+    assert deep.defect_size_mm == pytest.approx(6.0, rel=0.10)
+
+
 @pytest.mark.parametrize('rpm, load_n', [(1800, 2000), (600, 500), (3000, 5000)])
 def test_healthy_bearing_with_a_sensor_floor_is_ok(rpm, load_n):
     # A healthy bearing vibrates ~1e-3 m/s^2 (varying compliance); a real accelerometer adds

@@ -250,3 +250,17 @@ def test_train_located_off_the_high_band_burst_moves_onto_it():
     energy[located.astype(int) + 3] += 50.0
     np.testing.assert_array_equal(ev._onto_high_band_burst(located, energy, period, 5),
                                   located)
+
+
+def test_a_floor_landing_before_the_exit_burst_is_found_but_no_sidelobe_of_it():
+    # A landing (power 20) 50 samples before an exit burst (100) at 120.
+    burst = _merged_burst([(70, 20.0), (120, 100.0)], True, level=1.0)
+    landing = ev._floor_landing(burst, 40.0, 112.0, 1.0)
+    assert 66.0 < landing < 70.0
+    # Nothing there: the exit burst's own kernel spread ahead is no landing.
+    burst = _merged_burst([(120, 100.0)], True, level=1.0)
+    assert burst.energy[115] > 1.0  # the spread does cross the level before the window ends
+    assert ev._floor_landing(burst, 40.0, 117.0, 1.0) is None
+    # A landing under the level is not read.
+    burst = _merged_burst([(70, 0.5), (120, 100.0)], True, level=1.0)
+    assert ev._floor_landing(burst, 40.0, 112.0, 1.0) is None

@@ -194,3 +194,37 @@ def test_an_unknown_depth_widens_the_uncertainty_where_a_floor_would_stop_the_dr
         # A short spall's element never drops 0.1 mm; a long one's free flight would.
         assert (term > 0.1 * unknown.uncertainty_m) == floor_matters
         assert unknown.uncertainty_m >= known.uncertainty_m
+
+
+def test_the_flight_drop_is_the_path_models_drop_at_the_strike(bearing):
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    omega_c = cage_speed_rad_s(bearing, 30.0)
+    drops = []
+    for gap_s in (0.5e-3, 1.5e-3, 3.0e-3):
+        corr = sizing.path_correction(bearing, omega_c * gap_s, 30.0, defl, 'onset')
+        drops.append(sizing.flight_drop_m(bearing, gap_s, 30.0, defl))
+        assert drops[-1] == pytest.approx(corr.drop_at_strike_m, rel=1e-12)
+    assert drops[0] < drops[1] < drops[2]  # the free flight only falls
+
+
+def test_a_landed_element_strikes_from_an_unknown_height_within_the_depth(bearing):
+    depth = 0.3e-3
+    mean, sd = sizing.landed_shortfall_rad(bearing, depth)
+    at_rest = sizing.corner_angle_rad(bearing, depth)
+    # Delta(h) ~ sqrt(h): its mean over a uniform height is about 2/3 of Delta(depth).
+    assert mean == pytest.approx(2.0 / 3.0 * at_rest, rel=0.02)
+    assert 0.2 * at_rest < sd < 0.3 * at_rest  # sqrt(1/2 - 4/9) = 0.236
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    gap = cage_speed_rad_s(bearing, 10.0) * 8e-3  # a 6 mm spall at 600 rpm: lands
+    deep = sizing.path_correction(bearing, gap, 10.0, defl, 'onset')
+    assert deep.drop_at_strike_m > depth
+    landed = sizing.path_correction(bearing, gap, 10.0, defl, 'onset', depth_m=depth)
+    assert landed.exit_shortfall_rad == pytest.approx(mean)
+    assert landed.exit_shortfall_sd_rad == pytest.approx(sd)
+    assert landed.radial_speed_m_s == 0.0
+    # A floor deeper than the drop changes nothing.
+    unfloored = sizing.path_correction(bearing, gap, 10.0, defl, 'onset', depth_m=2e-3)
+    assert unfloored == deep
+    size = sizing.estimate_size(bearing, 8e-3, 1e-5, 10.0, defl, 100, 'onset', depth_m=depth)
+    assert size.details['landed_height_uncertainty_m'] == pytest.approx(
+        sd * bearing.outer_race_radius_m)
