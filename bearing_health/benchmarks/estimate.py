@@ -88,16 +88,41 @@ def _simulated(args):
     if sized:
         corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
         base = np.array([abs(r[4] / r[0] - 1) for r in sized])
+        low, high = _spread_interval(sized, speeds)
         print(f'  1-4 mm: {len(sized)}/{len(sel)} sized; corrected MAE {100 * corr.mean():.1f} % '
               f'({100 * np.mean(corr < 0.1):.0f} % within 10 %), baseline MAE '
               f'{100 * base.mean():.1f} %; speed-bias spread corrected '
-              f'{np.ptp(biases["corr"]):.1f} % vs baseline {np.ptp(biases["base"]):.1f} % '
-              f'(goals: MAE <= 5 %, spread <= 3 %)')
+              f'{np.ptp(biases["corr"]):.1f} % (resampled 68 % interval {low:.1f}-{high:.1f} %) '
+              f'vs baseline {np.ptp(biases["base"]):.1f} % (goals: MAE <= 5 %, spread <= 3 %)')
+    sel = [r for r in rows if 1.0 <= r[0] < spacing_mm]
+    sized = [r for r in sel if np.isfinite(r[3])]
+    if sized:
+        corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
+        base = np.array([abs(r[4] / r[0] - 1) for r in sized])
+        print(f'  every size >= 1 mm within one spacing ({min(r[0] for r in sel):g}-'
+              f'{max(r[0] for r in sel):g} mm): {len(sized)}/{len(sel)} sized; corrected MAE '
+              f'{100 * corr.mean():.1f} % ({100 * np.mean(corr < 0.1):.0f} % within 10 %), '
+              f'baseline MAE {100 * base.mean():.1f} %')
     decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
     if decided:
         right = sum(r[5] == r[6] for r in decided)
         print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
               f'(bearing_health.aliasing; goal >= 95 %)')
+
+
+def _spread_interval(rows, speeds, draws=2000, seed=0):
+    """
+    Return the 16th and 84th percentiles (%) of the speed-bias spread over resampled cases.
+
+    The cases of each speed are drawn again with replacement (bootstrap, Efron 1979): with
+    about a dozen cases a speed, the spread of the per-speed mean errors is itself uncertain.
+    """
+    rng = np.random.default_rng(seed)
+    errors = [np.array([100 * (r[3] / r[0] - 1) for r in rows if r[1] == rpm])
+              for rpm in speeds]
+    errors = [e for e in errors if e.size]
+    spreads = [np.ptp([rng.choice(e, e.size).mean() for e in errors]) for _ in range(draws)]
+    return tuple(float(v) for v in np.percentile(spreads, [16, 84]))
 
 
 def _cwru():
