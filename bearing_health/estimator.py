@@ -329,13 +329,17 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         notes.append(alias_note)
     if depth is None and events.floor_landing_s is not None:
         # The three-event path (entry, floor landing, exit): the drop at the landing is the
-        # depth, which then stops the drop at the exit (physics.md A3).
-        depth = sizing.flight_drop_m(bearing, events.floor_landing_s, shaft_eff, defl,
-                                     math.radians(opt.defect_angle_from_load_deg),
-                                     opt.shaft_mass_kg)
-        result.extra['depth_mm_from_landing'] = depth * 1e3
-        notes.append(f'the element lands on the spall floor {1e3 * events.floor_landing_s:.2f}'
-                     f' ms after the entry: depth about {depth * 1e3:.2f} mm')
+        # depth, which then stops the drop at the exit (physics.md A3). A floor within the
+        # element's Hertz approach would not have unloaded it: no landing there.
+        landed = sizing.flight_drop_m(bearing, events.floor_landing_s, shaft_eff, defl,
+                                      math.radians(opt.defect_angle_from_load_deg),
+                                      opt.shaft_mass_kg)
+        if landed > defl.approach_m:
+            depth = landed
+            result.extra['depth_mm_from_landing'] = depth * 1e3
+            notes.append(f'the element lands on the spall floor '
+                         f'{1e3 * events.floor_landing_s:.2f} ms after the entry: depth about '
+                         f'{depth * 1e3:.2f} mm')
     path_args = (shaft_eff, defl, opt.entry_marker, depth,
                  math.radians(opt.defect_angle_from_load_deg))
     exit_delay = 0.0

@@ -102,7 +102,8 @@ def test_cylindrical_roller_bearing(cache):
 
 
 @pytest.mark.parametrize('depth_mm, rpm, load_n', [(0.3, 600, 2000), (0.2, 900, 2000)])
-def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm, load_n):
+def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm, load_n,
+                                                                  monkeypatch):
     # A 6 mm spall shallower than the ball's drop: entry, landing on the floor, exit.
     params = dynamics.SimulationParams(
         bearing=preset('6205'), defect=OuterRaceDefect.from_mm(6.0, depth_mm), shaft_rpm=rpm,
@@ -114,6 +115,11 @@ def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm,
     assert 'lands on the spall floor' in landed.message
     assert landed.defect_size_mm == pytest.approx(6.0, rel=0.10)
     assert abs(landed.defect_size_mm - 6.0) < landed.uncertainty_mm * 2.0
+    # A "landing" within the element's Hertz approach would not have unloaded it: ignored.
+    from bearing_health import sizing
+    monkeypatch.setattr(sizing, 'flight_drop_m', lambda *args, **kw: 1e-6)
+    assert 'depth_mm_from_landing' not in estimate_recording(rec, decide_aliasing=False).extra
+    monkeypatch.undo()
     # The same spall made deep: no landing, and the deep path sizes it.
     params = dynamics.SimulationParams(
         bearing=preset('6205'), defect=OuterRaceDefect.from_mm(6.0, 2.0), shaft_rpm=rpm,
