@@ -195,6 +195,10 @@ def classify(estimate, thresholds):
         # The estimator could not analyse the window (constant, clipped, non-finite, too short):
         # a dead or saturated sensor must not show as a healthy bearing.
         return ERROR, f'no estimate ({reason})'
+    if size is None and estimate.get('level') == 'WARN':
+        # Not assessed (no shaft speed, or a given speed its fault line contradicts): a bearing
+        # that could not be judged must not show as healthy either.
+        return WARN, f'not assessed ({reason})'
     return OK, 'no defect detected' + (f' ({reason})' if reason else '')
 
 

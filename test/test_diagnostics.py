@@ -94,3 +94,11 @@ def test_signal_that_cannot_be_analysed_is_not_ok():
     healthy = estimate(fault_detected=False, defect_size_mm=None, level='OK',
                        message='no bearing fault signature in the envelope spectrum')
     assert classify(healthy, RULES)[0] == OK
+
+
+def test_a_window_that_could_not_be_judged_is_a_warning():
+    # No shaft speed, or one the fault line's sidebands contradict: WARN, never a healthy OK.
+    unknown = estimate(fault_detected=False, fault_type='none', defect_size_mm=None,
+                       level='WARN', message='the given shaft speed looks wrong: check --rpm')
+    level, message = classify(unknown, RULES)
+    assert level == WARN and message.startswith('not assessed') and '--rpm' in message

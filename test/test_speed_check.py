@@ -12,6 +12,7 @@ from pathlib import Path
 from bearing_health import detection as det
 from bearing_health import sources
 from bearing_health.bearing import fault_frequencies, preset
+from bearing_health.diagnostics import classify, DiagnosticThresholds, WARN
 from bearing_health.estimator import estimate_recording
 import numpy as np
 import pytest
@@ -97,6 +98,9 @@ def test_cwru_inner_race_at_a_wrong_speed_is_not_sized_as_outer_race():
     # The sidebands point to the record's true speed (1797 rpm nominal, slip a few rpm).
     assert abs(check['fitting_rpm'] - 1797.0) < 0.015 * 1797.0
     assert f'{check["fitting_rpm"]:.0f} rpm' in res.message
+    # On /diagnostics it is a warning, not a healthy bearing.
+    level, _ = classify(res.to_dict(), DiagnosticThresholds())
+    assert level == WARN
 
 
 @pytest.mark.parametrize('name', sorted(OUTER_RACE_RECORDS))
