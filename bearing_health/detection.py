@@ -190,7 +190,7 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
 def sideband_heights_db(freqs_hz, rel_db, line_hz, spacings_hz, n_harmonics,
                         half_width_bins=1):
     """
-    Return the mean height (dB) of the +-s sidebands around k ``line_hz`` for each spacing s.
+    Return the median height (dB) of the +-s sidebands around k ``line_hz`` for each spacing.
 
     Harmonics k = 1..``n_harmonics``; ``rel_db`` is the envelope spectrum above its background
     (:func:`relative_db`); each sideband is measured as :func:`score_family` measures a line.

@@ -337,9 +337,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         if landed > defl.approach_m:
             depth = landed
             result.extra['depth_mm_from_landing'] = depth * 1e3
-            notes.append(f'the element lands on the spall floor '
-                         f'{1e3 * events.floor_landing_s:.2f} ms after the entry: depth about '
-                         f'{depth * 1e3:.2f} mm')
+            notes.append(f'an impact {1e3 * events.floor_landing_s:.2f} ms after the entry, '
+                         f'before the exit, is read as the element landing on the spall floor: '
+                         f'depth about {depth * 1e3:.2f} mm (more, if it was a first touch of '
+                         f'the exit corner)')
     path_args = (shaft_eff, defl, opt.entry_marker, depth,
                  math.radians(opt.defect_angle_from_load_deg))
     exit_delay = 0.0

@@ -312,16 +312,27 @@ def _past_sidelobes(energy, parts, stop, kernel, factor=2.0):
     ``factor`` times what the later samples (to ``stop``) put on its peak that way is skipped;
     the last arrival is never skipped.
     """
-    mid = kernel.size // 2
     for k, ((start, _, _), (following, _, _)) in enumerate(zip(parts[:-1], parts[1:])):
         lo = int(math.floor(start)) + 1
         hi = int(math.floor(following)) + 1
         top = lo + int(np.argmax(energy[lo:hi]))
-        later = np.arange(hi, stop + 1)
-        lags = np.clip(mid + top - later, 0, kernel.size - 1)
-        if energy[top] >= factor * float(np.max(energy[later] * kernel[lags])):
+        if _above_spread(energy, top, hi, stop, kernel, factor):
             return k
     return len(parts) - 1
+
+
+def _above_spread(energy, top, start, stop, kernel, factor):
+    """
+    Whether ``energy[top]`` stands ``factor`` x above what ``energy[start:stop + 1]`` spreads.
+
+    A zero-phase band spreads each sample ahead of itself by the band kernel's squared
+    envelope ``kernel`` (peak 1 at its centre); nothing after ``top``: True.
+    """
+    later = np.arange(start, stop + 1)
+    if later.size == 0:
+        return True
+    lags = np.clip(kernel.size // 2 + top - later, 0, kernel.size - 1)
+    return bool(energy[top] >= factor * float(np.max(energy[later] * kernel[lags])))
 
 
 class _Burst(NamedTuple):
@@ -467,12 +478,13 @@ def _floor_landing(burst, lo, hi, level, factor=2.0):
     exit burst, with quiet rolling on the floor after it (the three-event path: entry,
     landing, exit). It is the first rise of the ensemble above ``level`` there that stands
     ``factor`` x above what the exit burst (from ``hi`` to its peak) spreads ahead of itself
-    through the zero-phase band kernel (:func:`_past_sidelobes`). None when there is none.
+    through the zero-phase band kernel (:func:`_above_spread`). None when there is none. In a
+    deep spall at light load it can be the exit corner's first touch, when the re-stress comes
+    later than the exit burst bridges: the depth read there is then a lower bound.
     """
-    energy, kernel, mid = burst.energy, burst.kernel, burst.kernel.size // 2
+    energy = burst.energy
     i = max(int(math.ceil(lo)), 1)
-    hi = int(math.floor(hi))
-    later = np.arange(hi, burst.stop + 1)
+    hi = min(int(math.floor(hi)), burst.stop)
     while i < hi:
         if energy[i] <= level:
             i += 1
@@ -481,9 +493,7 @@ def _floor_landing(burst, lo, hi, level, factor=2.0):
         while end < hi and energy[end] > level:
             end += 1
         top = i + int(np.argmax(energy[i:end]))
-        lags = np.clip(mid + top - later, 0, kernel.size - 1)
-        if later.size == 0 or energy[top] >= factor * float(np.max(energy[later]
-                                                                   * kernel[lags])):
+        if _above_spread(energy, top, hi, burst.stop, burst.kernel, factor):
             return _crossing(energy, i, level)
         i = end
     return None
@@ -933,13 +943,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz (a short spall at high speed, or one outside '
                                   'the load zone, where the element carries little load)')
         entry_i = coherent if coherent is not None else entry_i
+    landing_i = None
     if opt.release_s:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
-    landing_i = None
-    if opt.release_s:
-        # After the release (and its transient) and clear of the exit burst's own onset.
+        # A landing: after the release (and its transient), clear of the exit burst's onset.
         tolerance = max(2.0, 0.2 * opt.release_s * fs_hz)
         landing_i = _floor_landing(burst, entry_i + opt.release_s * fs_hz + tolerance,
                                    exit_i - quiet_n, level_hi)

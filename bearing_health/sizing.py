@@ -121,7 +121,8 @@ class PathCorrection:
     ``entry_pivot_rad``: the entry marker's angle from the de-stress onset (the release angle
     for a 'completion' marker, 0 for 'onset'); ``exit_shortfall_rad``: the angle between the
     strike and the exit edge; ``flight_m``: the free flight's path; ``drop_at_strike_m`` and
-    ``radial_speed_m_s``: the centre's drop and outward speed at the strike;
+    ``radial_speed_m_s``: the centre's drop and outward speed at the strike (after a landing
+    on the floor, the height whose corner angle is the shortfall, and 0);
     ``exit_shortfall_sd_rad``: the shortfall's spread when the element landed on the floor
     before the strike (its height is then unknown within the depth; 0 otherwise).
     """
@@ -134,18 +135,25 @@ class PathCorrection:
     exit_shortfall_sd_rad: float = 0.0
 
 
-def landed_shortfall_rad(bearing, depth_m, points=32):
+def landed_shortfall_rad(bearing, depth_m, since_landing_s, landing_speed_m_s, points=32):
     """
     Return ``(mean, sd)`` of the exit shortfall (rad) of an element that landed on the floor.
 
-    Once on the floor of a spall of ``depth_m`` the element rebounds between the floor and
-    the inner ring (the simulator's elements strike the exit corner at 0.25-0.85 x the depth
-    in 6 mm spalls, never at rest on the floor), so its height at the strike is taken as
-    uniform over the depth: the corner angle (A3 Delta(h)) averaged over it (midpoint rule).
+    Just landed, the element lies on the floor of the spall of ``depth_m``: the at-rest
+    corner angle Delta(depth) (A3). Then it rebounds between the floor and the inner ring,
+    and its height at the strike is unknown: the simulator's elements strike the exit corner
+    at 0.25-0.85 x the depth in 6 mm spalls, and near rest in 10-12 mm ones (the rebounds
+    die out). So the shortfall lies between the at-rest value and the mean over a height
+    uniform within the depth (midpoint rule); it is taken in the middle, with half that range
+    as its spread, reached once the element could have rebounded through the depth at its
+    landing speed (a linear ramp from the landing, so the size is continuous there).
     """
-    angles = np.array([corner_angle_rad(bearing, (k + 0.5) / points * depth_m)
-                       for k in range(points)])
-    return float(angles.mean()), float(angles.std())
+    rest = corner_angle_rad(bearing, depth_m)
+    uniform = float(np.mean([corner_angle_rad(bearing, (k + 0.5) / points * depth_m)
+                             for k in range(points)]))
+    rebound_s = depth_m / max(landing_speed_m_s, 1e-9)
+    half = 0.5 * (rest - uniform) * min(max(since_landing_s, 0.0) / rebound_s, 1.0)
+    return rest - half, half
 
 
 def _corner_rate(bearing, omega_c, h_m):
@@ -248,10 +256,34 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
                           (gap_angle + phi_marker) / omega_c)
     v = omega_c * 0.5 * bearing.pitch_diameter_m
     if depth_m is not None and h > depth_m:  # landed on the floor before the strike
-        shortfall, spread = landed_shortfall_rad(bearing, depth_m)
+        t_land, landing_speed = _landing(bearing, omega_c, deflections, ring,
+                                         defect_centre_angle_rad, depth_m)
+        shortfall, spread = landed_shortfall_rad(bearing, depth_m,
+                                                 (gap_angle + phi_marker) / omega_c - t_land,
+                                                 landing_speed)
         return PathCorrection(phi_marker, shortfall, v * tau, corner_offset_m(bearing, shortfall),
                               0.0, spread)
     return PathCorrection(phi_marker, corner_angle_rad(bearing, h), v * tau, h, speed)
+
+
+def _flight_accel_m_s2(bearing, omega_c, defect_centre_angle_rad):
+    """Outward acceleration of a free element: centrifugal and gravity (A1 ball equation)."""
+    v = omega_c * 0.5 * bearing.pitch_diameter_m
+    psi = -0.5 * math.pi + defect_centre_angle_rad
+    return 2.0 * v * v / bearing.pitch_diameter_m - GRAVITY_M_S2 * math.sin(psi)
+
+
+def _landing(bearing, omega_c, deflections, ring, defect_centre_angle_rad, depth_m):
+    """Return ``(t_s, speed_m_s)``: when (from the de-stress onset) the drop reaches a floor."""
+    t_rel, h, speed, _ = _full_release(bearing, omega_c, deflections, *ring)
+    if h >= depth_m:  # already as deep at the release
+        return t_rel, speed
+    accel = _flight_accel_m_s2(bearing, omega_c, defect_centre_angle_rad)
+    if abs(accel) < 1e-12:
+        tau = (depth_m - h) / max(speed, 1e-12)
+    else:  # h + speed tau + accel tau^2 / 2 = depth (the A3 free flight of :func:`_drop`)
+        tau = (-speed + math.sqrt(max(speed * speed + 2.0 * accel * (depth_m - h), 0.0))) / accel
+    return t_rel + tau, speed + accel * tau
 
 
 def _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad, t_s):
@@ -265,10 +297,7 @@ def _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad, t_s):
     if t_rel > t_s:  # still pinched on the entry corner
         t_rel, h, speed, released = _release(bearing, omega_c, deflections, *ring, t_s)
     tau = max(t_s - t_rel, 0.0) if released else 0.0
-    v = omega_c * 0.5 * bearing.pitch_diameter_m
-    psi = -0.5 * math.pi + defect_centre_angle_rad
-    g_radial = -GRAVITY_M_S2 * math.sin(psi)  # outward component of gravity (A1 ball equation)
-    accel = 2.0 * v * v / bearing.pitch_diameter_m + g_radial  # centrifugal + gravity
+    accel = _flight_accel_m_s2(bearing, omega_c, defect_centre_angle_rad)
     return h + speed * tau + 0.5 * accel * tau * tau, speed + accel * tau, tau
 
 

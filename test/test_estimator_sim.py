@@ -112,7 +112,7 @@ def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm,
     landed = estimate_recording(rec, decide_aliasing=False)
     # Measured 0.30 and 0.20 mm deep, 6.02 and 5.19 mm long (deep path: +28 % at 0.3 mm).
     assert landed.extra['depth_mm_from_landing'] == pytest.approx(depth_mm, rel=0.15)
-    assert 'lands on the spall floor' in landed.message
+    assert 'landing on the spall floor' in landed.message
     assert landed.defect_size_mm == pytest.approx(6.0, rel=0.10)
     assert abs(landed.defect_size_mm - 6.0) < landed.uncertainty_mm * 2.0
     # A "landing" within the element's Hertz approach would not have unloaded it: ignored.

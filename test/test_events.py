@@ -264,3 +264,10 @@ def test_a_floor_landing_before_the_exit_burst_is_found_but_no_sidelobe_of_it():
     # A landing under the level is not read.
     burst = _merged_burst([(70, 0.5), (120, 100.0)], True, level=1.0)
     assert ev._floor_landing(burst, 40.0, 112.0, 1.0) is None
+
+
+def test_an_empty_landing_window_reads_no_landing():
+    burst = _merged_burst([(70, 20.0), (120, 100.0)], True, level=1.0)
+    assert ev._floor_landing(burst, 90.0, 80.0, 1.0) is None  # window closed (lo > hi)
+    # A window reaching past the burst's peak stops there.
+    assert ev._floor_landing(burst, 100.0, 200.0, 1.0) is None

@@ -68,11 +68,14 @@ def test_extra_spacing_adds_one_spacing_plus_a_larger_shortfall(bearing):
     long_, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1)
     spacing_m = bearing.element_spacing_rad * bearing.outer_race_radius_m
     assert long_ - short >= spacing_m
-    capped, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1,
-                                        depth_m=0.1e-3)
+    capped, corr = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, extra_spacings=1,
+                                           depth_m=0.1e-3)
     short_capped, _ = sizing.corrected_size_m(bearing, 5e-4, 30.0, defl, depth_m=0.1e-3)
-    # The floor caps the drop: the long reading's shortfall cannot exceed the floor's.
-    assert short_capped + spacing_m <= capped + 1e-12 and capped < long_
+    # The floor caps the drop: the long reading's shortfall is the floor's (its element,
+    # landed long before the strike, rebounds: within twice that spread of the short one's).
+    spread_m = corr.exit_shortfall_sd_rad * bearing.outer_race_radius_m
+    assert spread_m > 0.0 and capped < long_
+    assert abs(capped - (short_capped + spacing_m)) <= 2.0 * spread_m
 
 
 def test_estimate_size_uncertainty_shrinks_with_passes(bearing):
@@ -209,22 +212,37 @@ def test_the_flight_drop_is_the_path_models_drop_at_the_strike(bearing):
 
 def test_a_landed_element_strikes_from_an_unknown_height_within_the_depth(bearing):
     depth = 0.3e-3
-    mean, sd = sizing.landed_shortfall_rad(bearing, depth)
     at_rest = sizing.corner_angle_rad(bearing, depth)
-    # Delta(h) ~ sqrt(h): its mean over a uniform height is about 2/3 of Delta(depth).
-    assert mean == pytest.approx(2.0 / 3.0 * at_rest, rel=0.02)
-    assert 0.2 * at_rest < sd < 0.3 * at_rest  # sqrt(1/2 - 4/9) = 0.236
+    # Just landed: at rest on the floor; long after: between rest and a uniform height, whose
+    # mean is about 2/3 of Delta(depth) (Delta(h) ~ sqrt(h)).
+    assert sizing.landed_shortfall_rad(bearing, depth, 0.0, 0.1) == (at_rest, 0.0)
+    mean, sd = sizing.landed_shortfall_rad(bearing, depth, 1.0, 0.1)
+    assert mean == pytest.approx(5.0 / 6.0 * at_rest, rel=0.02)
+    assert mean + sd == pytest.approx(at_rest)
+    halfway = sizing.landed_shortfall_rad(bearing, depth, 0.5 * depth / 0.1, 0.1)
+    assert halfway[1] == pytest.approx(0.5 * sd)
     defl = sizing.operating_deflections(bearing, 2000.0)
     gap = cage_speed_rad_s(bearing, 10.0) * 8e-3  # a 6 mm spall at 600 rpm: lands
     deep = sizing.path_correction(bearing, gap, 10.0, defl, 'onset')
     assert deep.drop_at_strike_m > depth
     landed = sizing.path_correction(bearing, gap, 10.0, defl, 'onset', depth_m=depth)
-    assert landed.exit_shortfall_rad == pytest.approx(mean)
-    assert landed.exit_shortfall_sd_rad == pytest.approx(sd)
+    assert at_rest - 2.0 * landed.exit_shortfall_sd_rad <= landed.exit_shortfall_rad < at_rest
     assert landed.radial_speed_m_s == 0.0
     # A floor deeper than the drop changes nothing.
-    unfloored = sizing.path_correction(bearing, gap, 10.0, defl, 'onset', depth_m=2e-3)
-    assert unfloored == deep
+    assert sizing.path_correction(bearing, gap, 10.0, defl, 'onset', depth_m=2e-3) == deep
     size = sizing.estimate_size(bearing, 8e-3, 1e-5, 10.0, defl, 100, 'onset', depth_m=depth)
     assert size.details['landed_height_uncertainty_m'] == pytest.approx(
-        sd * bearing.outer_race_radius_m)
+        landed.exit_shortfall_sd_rad * bearing.outer_race_radius_m)
+
+
+def test_the_size_is_continuous_where_the_drop_reaches_the_floor(bearing):
+    # Gaps just short of and just past the landing: the corrected size does not jump.
+    defl = sizing.operating_deflections(bearing, 2000.0)
+    depth = 0.3e-3
+    sizes = [sizing.corrected_size_m(bearing, gap_s, 10.0, defl, 'onset', depth)[0]
+             for gap_s in np.linspace(1e-3, 12e-3, 221)]
+    assert np.max(np.abs(np.diff(sizes))) < 0.1e-3  # 0.05 ms of gap is 0.06 mm of raceway
+    deep = [sizing.corrected_size_m(bearing, gap_s, 10.0, defl, 'onset')[0]
+            for gap_s in (1e-3, 12e-3)]
+    assert sizes[0] == pytest.approx(deep[0])  # no landing yet
+    assert sizes[-1] < deep[1]  # the floor stops the drop

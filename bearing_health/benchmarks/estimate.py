@@ -83,31 +83,36 @@ def _simulated(args):
         biases['base'].append(np.mean(base))
         print(f'  {rpm:6.0f} {len(sel):3d} {np.mean(np.abs(corr)):9.1f} {np.mean(corr):9.1f} '
               f'{np.mean(np.abs(base)):9.1f} {np.mean(base):9.1f}')
-    sel = [r for r in rows if 1.0 <= r[0] <= 4.0]
-    sized = [r for r in sel if np.isfinite(r[3])]
-    if sized:
-        corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
-        base = np.array([abs(r[4] / r[0] - 1) for r in sized])
-        low, high = _spread_interval(sized, speeds)
-        print(f'  1-4 mm: {len(sized)}/{len(sel)} sized; corrected MAE {100 * corr.mean():.1f} % '
-              f'({100 * np.mean(corr < 0.1):.0f} % within 10 %), baseline MAE '
-              f'{100 * base.mean():.1f} %; speed-bias spread corrected '
-              f'{np.ptp(biases["corr"]):.1f} % (resampled 68 % interval {low:.1f}-{high:.1f} %) '
-              f'vs baseline {np.ptp(biases["base"]):.1f} % (goals: MAE <= 5 %, spread <= 3 %)')
-    sel = [r for r in rows if 1.0 <= r[0] < spacing_mm]
-    sized = [r for r in sel if np.isfinite(r[3])]
-    if sized:
-        corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
-        base = np.array([abs(r[4] / r[0] - 1) for r in sized])
-        print(f'  every size >= 1 mm within one spacing ({min(r[0] for r in sel):g}-'
-              f'{max(r[0] for r in sel):g} mm): {len(sized)}/{len(sel)} sized; corrected MAE '
-              f'{100 * corr.mean():.1f} % ({100 * np.mean(corr < 0.1):.0f} % within 10 %), '
-              f'baseline MAE {100 * base.mean():.1f} %')
+    figures = _errors([r for r in rows if 1.0 <= r[0] <= 4.0])
+    if figures:
+        low, high = _spread_interval([r for r in rows if 1.0 <= r[0] <= 4.0
+                                      and np.isfinite(r[3])], speeds)
+        print(f'  1-4 mm: {figures}; speed-bias spread corrected {np.ptp(biases["corr"]):.1f} % '
+              f'(resampled cases: {low:.1f}-{high:.1f} %, the 16-84 % range of a max-min that '
+              f'reads high) vs baseline {np.ptp(biases["base"]):.1f} % (goals: MAE <= 5 %, '
+              f'spread <= 3 %)')
+    within = [r for r in rows if 1.0 <= r[0] < spacing_mm]
+    figures = _errors(within)
+    if figures:
+        print(f'  every size >= 1 mm within one spacing ({min(r[0] for r in within):g}-'
+              f'{max(r[0] for r in within):g} mm): {figures}')
     decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
     if decided:
         right = sum(r[5] == r[6] for r in decided)
         print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
               f'(bearing_health.aliasing; goal >= 95 %)')
+
+
+def _errors(rows):
+    """Return the sized count, corrected and baseline MAE of grid rows as text ('' if none)."""
+    sized = [r for r in rows if np.isfinite(r[3])]
+    if not sized:
+        return ''
+    corr = np.array([abs(r[3] / r[0] - 1) for r in sized])
+    base = np.array([abs(r[4] / r[0] - 1) for r in sized])
+    return (f'{len(sized)}/{len(rows)} sized; corrected MAE {100 * corr.mean():.1f} % '
+            f'({100 * np.mean(corr < 0.1):.0f} % within 10 %), baseline MAE '
+            f'{100 * base.mean():.1f} %')
 
 
 def _spread_interval(rows, speeds, draws=2000, seed=0):
