@@ -704,6 +704,22 @@ def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, 
         return None
 
 
+def _ring_down_end(power, start, stop, factor=10.0):
+    """
+    Index where the previous pass's exit response has died out of ``power[start:stop]``.
+
+    The search window opens a tenth of a period after the previous exit, whose low-band
+    response may still ring there (5 % damping at 2 kHz: a 1.6 ms decay). When the window
+    opens ``factor`` x above its median power, that ring-down lasts until the power first
+    falls to the median, and no de-stress onset can be read inside it; else ``start``.
+    """
+    typical = float(np.median(power[start:stop]))
+    if not power[start] > factor * typical:
+        return start
+    below = np.flatnonzero(power[start:stop] <= typical)
+    return start + int(below[0]) if below.size else stop
+
+
 def _noise_power(values):
     """Robust mean noise power of a squared-magnitude sequence (median / ln 2, exponential)."""
     return float(np.median(values)) / math.log(2.0) + 1e-300
@@ -943,6 +959,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz (a short spall at high speed, or one outside '
                                   'the load zone, where the element carries little load)')
         entry_i = coherent if coherent is not None else entry_i
+    if entry_i < _ring_down_end(p_lo, start, stop):
+        raise SignalError("the entry reading lies in the previous pass's exit ring-down: the "
+                          'entry-to-exit gap is not resolved (a short spall whose de-stress '
+                          'merges with its exit)')
     landing_i = None
     if opt.release_s:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)

@@ -130,6 +130,17 @@ def test_a_floor_landing_gives_the_depth_and_the_three_event_size(depth_mm, rpm,
     assert deep.defect_size_mm == pytest.approx(6.0, rel=0.10)
 
 
+def test_an_entry_in_the_previous_exits_ring_down_is_refused_not_sized():
+    # A 1 mm spall on the roller at 1800 rpm: the de-stress merges with the exit, and the
+    # entry had been read in the previous pass's exit ring-down (19.3 +- 2.2 mm, ERROR).
+    params = dynamics.SimulationParams(
+        bearing=preset('nu209'), defect=OuterRaceDefect.from_mm(1.0, 0.3), shaft_rpm=1800,
+        radial_load_n=2000, snr_db=SNR_DB, seed=1)
+    res = estimate_recording(dynamics.simulate(params, 1.0), decide_aliasing=False)
+    assert res.fault_detected and res.fault_type == 'outer_race'
+    assert np.isnan(res.defect_size_mm) and 'not resolved' in res.message
+
+
 @pytest.mark.parametrize('rpm, load_n', [(1800, 2000), (600, 500), (3000, 5000)])
 def test_healthy_bearing_with_a_sensor_floor_is_ok(rpm, load_n):
     # A healthy bearing vibrates ~1e-3 m/s^2 (varying compliance); a real accelerometer adds

@@ -271,3 +271,12 @@ def test_an_empty_landing_window_reads_no_landing():
     assert ev._floor_landing(burst, 90.0, 80.0, 1.0) is None  # window closed (lo > hi)
     # A window reaching past the burst's peak stops there.
     assert ev._floor_landing(burst, 100.0, 200.0, 1.0) is None
+
+
+def test_a_window_opening_in_the_previous_ring_down_starts_where_it_has_died():
+    quiet = np.full(200, 1.0)
+    assert ev._ring_down_end(quiet, 0, 200) == 0  # nothing rings: the window's start
+    ringing = quiet.copy()
+    ringing[:60] = 100.0 * np.exp(-np.arange(60) / 8.0) + 1.5  # decays, then the floor
+    end = ev._ring_down_end(ringing, 0, 200)
+    assert 30 < end <= 60 and ringing[end] <= np.median(ringing)
