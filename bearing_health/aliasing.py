@@ -70,6 +70,7 @@ import math
 from statistics import median
 from typing import NamedTuple
 
+from bearing_health import sizing
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
@@ -1194,6 +1195,26 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column):
 
 # --- the decision ---------------------------------------------------------------------------
 
+def _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, options):
+    """
+    Time (s) from the element's first exit-corner touch to its re-stress (A3 Delta(h)).
+
+    It strikes the corner Delta(h) before the edge, h its drop then (the path model of
+    :func:`bearing_health.sizing.path_correction`, floored at ``defect_depth_m``), and the cage
+    carries it up the corner at the cage speed until it is pinched against the inner ring
+    again, at the ring's extra drop plus the Hertz approach: its rebounds fill that time after
+    the exit marker. At 300 rpm a 1 mm drop takes several ms, which the rest window of a
+    short spall would otherwise take for an event with nothing in the spall.
+    """
+    deflections = sizing.operating_deflections(bearing, load_n, options.defect_centre_angle_rad)
+    strike = sizing.path_correction(bearing, gap_angle_rad, shaft_hz, deflections, 'onset',
+                                    options.defect_depth_m, options.defect_centre_angle_rad)
+    loaded = deflections.inner_ring_extra_drop_m + deflections.approach_m
+    climb = (sizing.corner_angle_rad(bearing, strike.drop_at_strike_m)
+             - sizing.corner_angle_rad(bearing, loaded))
+    return max(climb, 0.0) / cage_speed_rad_s(bearing, shaft_hz)
+
+
 def _normal_cdf(z):
     return 0.5 * math.erfc(-z / math.sqrt(2.0))
 
@@ -1333,8 +1354,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     evidence['defect_angle_short_deg'] = math.degrees(short_angle)
     evidence['defect_angle_long_deg'] = math.degrees(short_angle + phi)
 
-    # Feature 2: burst in the rest window (one-sided evidence for "beyond").
-    guard_s = max(2e-4, half_width / omega_c)
+    # Feature 2: burst in the rest window (one-sided evidence for "beyond"), clear of the
+    # exiting element's climb over the exit corner.
+    guard_s = max(2e-4, half_width / omega_c, _exit_climb_s(bearing, shaft_hz, load_n,
+                                                            gap_angle_rad, opt))
     try:
         if env is None:
             env = _impact_envelope(x, fs_hz, band_hz)
@@ -1453,6 +1476,15 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
 
     burst_fires = burst is not None and burst[0] >= burst[1]
+    # A shaft-mode ratio with no more shift than the shorter spall predicts is beyond what a
+    # longer one allows (it would need the structure to take over 1 - lr_s / lr_l of the
+    # mode's strain energy, outside ``compression_range``): the burst is then not taken as an
+    # element in the spall (at 300-450 rpm a misread exit put the exit's own burst there).
+    if burst_fires and 'freq_ratio_measured' in evidence and (
+            math.log(evidence['freq_ratio_measured']) >= lr_s):
+        burst_fires = False
+        freq_note = (f'{freq_note}; a burst in the rest window ({burst[0]:.1f} x floor), but '
+                     f'the frequency ratio shows no more shift than the shorter spall')
     if burst_fires:
         # Strength grows with the ratio above the threshold; agreement of the ratio adds.
         log_odds = 2.0 * math.log(burst[0] / burst[1]) + 1.0

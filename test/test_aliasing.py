@@ -3,6 +3,7 @@
 import math
 
 from bearing_health.aliasing import (_band_sos, _checked_lp_vote, _combine_readings,
+                                     _exit_climb_s,
                                      _filtfilt, _low_band, _range_vote, _same_mode,
                                      _short_window_cycle_limit,
                                      AliasingDecision, AliasingOptions, decide_aliasing,
@@ -429,9 +430,13 @@ def test_grid_away_from_the_boundary():
             continue
         decided += 1
         correct += decision.beyond_one_spacing == (deg > phi_deg)
-    # Coverage floor (13 of 16 decided on main): readings with less shift than a compressed
-    # shorter spall (the roller on its default structure) decide nothing.
-    assert decided >= 0.8 * len(GRID)
+    # Coverage floor, 11 of 16 decided on main: readings with less shift than a compressed
+    # shorter spall (the roller on its default structure) decide nothing. It was 13 before the
+    # rest-window burst had to clear the exiting element's climb over the exit corner: that
+    # guard turned 22 of 26 wrong "beyond" calls of a 900-case sweep (300-450 rpm, deep
+    # spalls) into undetermined, and it costs the roller's two longer spalls at 600 rpm here,
+    # whose burst comes within that climb. A wrong call outweighs an undetermined one.
+    assert decided >= 11
     assert correct == decided
 
 
@@ -449,3 +454,16 @@ def test_large_slip_does_not_put_the_next_pass_in_the_rest_window():
                                exit_times_s=rec.truth['exit_times_s'],
                                entry_times_s=rec.truth['entry_times_s'])
     assert decision.beyond_one_spacing is not True
+
+
+def test_the_exit_climb_is_longer_at_low_speed_and_for_a_deeper_drop():
+    opt = AliasingOptions()
+    gap = math.radians(10.0)
+    slow = _exit_climb_s(B6205, 5.0, 2000.0, gap, opt)
+    fast = _exit_climb_s(B6205, 30.0, 2000.0, gap, opt)
+    assert slow > fast > 0.0
+    # The climb from the drop at the strike back to the loaded height, at the cage speed.
+    shallow = _exit_climb_s(B6205, 5.0, 2000.0, gap, AliasingOptions(
+        defect_depth_m=0.05e-3))
+    assert shallow < slow
+    assert slow < gap / cage_speed_rad_s(B6205, 5.0)  # shorter than the whole gap here
