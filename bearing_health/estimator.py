@@ -328,19 +328,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if alias_note:
         notes.append(alias_note)
     if depth is None and events.floor_landing_s is not None:
-        # The three-event path (entry, floor landing, exit): the drop at the landing is the
-        # depth, which then stops the drop at the exit (physics.md A3). A floor within the
-        # element's Hertz approach would not have unloaded it: no landing there.
-        landed = sizing.flight_drop_m(bearing, events.floor_landing_s, shaft_eff, defl,
-                                      math.radians(opt.defect_angle_from_load_deg),
-                                      opt.shaft_mass_kg)
-        if landed > defl.approach_m:
-            depth = landed
-            result.extra['depth_mm_from_landing'] = depth * 1e3
-            notes.append(f'an impact {1e3 * events.floor_landing_s:.2f} ms after the entry, '
-                         f'before the exit, is read as the element landing on the spall floor: '
-                         f'depth about {depth * 1e3:.2f} mm (more, if it was a first touch of '
-                         f'the exit corner)')
+        depth = _landing_depth_m(bearing, events.floor_landing_s, shaft_eff, defl, opt, notes,
+                                 result)
     path_args = (shaft_eff, defl, opt.entry_marker, depth,
                  math.radians(opt.defect_angle_from_load_deg))
     exit_delay = 0.0
@@ -405,6 +394,25 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                      f'{size.corrected_unaliased_m * 1e3:.2f} mm')
     result.message = '; '.join(notes)
     return result
+
+
+def _landing_depth_m(bearing, landing_s, shaft_hz, deflections, opt, notes, result):
+    """
+    Return the spall depth (m) a floor landing ``landing_s`` after the entry gives, or None.
+
+    The three-event path (entry, floor landing, exit): the path model's drop at the landing is
+    the depth, which then stops the drop at the exit (physics.md A3). A floor within the
+    element's Hertz approach would not have unloaded it: no landing there.
+    """
+    depth = sizing.flight_drop_m(bearing, landing_s, shaft_hz, deflections,
+                                 math.radians(opt.defect_angle_from_load_deg), opt.shaft_mass_kg)
+    if not depth > deflections.approach_m:
+        return None
+    result.extra['depth_mm_from_landing'] = depth * 1e3
+    notes.append(f'an impact {1e3 * landing_s:.2f} ms after the entry, before the exit, is read '
+                 f'as the element landing on the spall floor: depth about {depth * 1e3:.2f} mm '
+                 f'(more, if it was a first touch of the exit corner)')
+    return depth
 
 
 def _wrong_speed(check, notes, result):
