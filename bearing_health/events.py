@@ -704,6 +704,27 @@ def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, 
         return None
 
 
+def _impact_at(burst, at, pivot_n, level, exit_onset, factor=2.0):
+    """
+    Whether the timing-band ensemble holds an impact at an entry reading ``at`` (index).
+
+    The de-stress is a smooth load drop over about a pivot, with its response below the
+    timing band (physics.md B); an arrival above ``level`` there, from a pivot before the
+    reading to half a pivot after it (the release comes later), that is no spread of the exit
+    burst (:func:`_above_spread`, from ``exit_onset`` to its peak) is an impact: at light load
+    and low speed a first exit touch, two milliseconds before the exit burst, was read as the
+    entry of an 11 mm spall.
+    """
+    a = max(int(math.floor(at)) - pivot_n, 0)
+    b = min(int(math.ceil(at)) + max(1, pivot_n // 2), int(math.floor(exit_onset)))
+    if b <= a:
+        return False
+    top = a + int(np.argmax(burst.energy[a:b]))
+    return bool(burst.energy[top] > level
+                and _above_spread(burst.energy, top, int(math.floor(exit_onset)), burst.stop,
+                                  burst.kernel, factor))
+
+
 def _ring_down_end(power, start, stop, factor=10.0):
     """
     Index where the previous pass's exit response has died out of ``power[start:stop]``.
@@ -963,6 +984,11 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         raise SignalError("the entry reading lies in the previous pass's exit ring-down: the "
                           'entry-to-exit gap is not resolved (a short spall whose de-stress '
                           'merges with its exit)')
+    if _impact_at(burst, entry_i, max(1, int(round(pivot_s * fs_hz))), level_hi,
+                  exit_i - quiet_n):
+        raise SignalError('the entry reading is an impact in the timing band, not a de-stress: '
+                          'the entry is not resolved (at light load a first exit touch can '
+                          'stand out more than the de-stress)')
     landing_i = None
     if opt.release_s:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)

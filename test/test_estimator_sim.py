@@ -141,6 +141,18 @@ def test_an_entry_in_the_previous_exits_ring_down_is_refused_not_sized():
     assert np.isnan(res.defect_size_mm) and 'not resolved' in res.message
 
 
+def test_a_first_exit_touch_read_as_the_entry_is_refused_not_sized():
+    # An 11.5 mm spall on the roller at 374 rpm and 419 N: the de-stress is weak, and the
+    # exit's first touch, 2 ms before its burst, had been read as the entry (1.67 +- 0.11 mm).
+    params = dynamics.SimulationParams(
+        bearing=preset('nu209'), defect=OuterRaceDefect.from_mm(11.4769, 1.5935),
+        shaft_rpm=373.9742, radial_load_n=418.7583, slip_fraction=0.0019, snr_db=26.0125,
+        seed=13)
+    res = estimate_recording(dynamics.simulate(params, 1.146), decide_aliasing=False)
+    assert res.fault_detected and res.fault_type == 'outer_race'
+    assert np.isnan(res.defect_size_mm) and 'impact' in res.message
+
+
 @pytest.mark.parametrize('rpm, load_n', [(1800, 2000), (600, 500), (3000, 5000)])
 def test_healthy_bearing_with_a_sensor_floor_is_ok(rpm, load_n):
     # A healthy bearing vibrates ~1e-3 m/s^2 (varying compliance); a real accelerometer adds

@@ -280,3 +280,14 @@ def test_a_window_opening_in_the_previous_ring_down_starts_where_it_has_died():
     ringing[:60] = 100.0 * np.exp(-np.arange(60) / 8.0) + 1.5  # decays, then the floor
     end = ev._ring_down_end(ringing, 0, 200)
     assert 30 < end <= 60 and ringing[end] <= np.median(ringing)
+
+
+def test_an_impact_at_the_entry_reading_is_no_de_stress():
+    # An arrival (power 20) at an entry reading 50 samples before the exit burst: an impact.
+    burst = _merged_burst([(70, 20.0), (120, 100.0)], True, level=1.0)
+    assert ev._impact_at(burst, 70.0, 6, 1.0, 112.0)
+    # Nothing in the timing band there (a smooth de-stress): no impact.
+    burst = _merged_burst([(120, 100.0)], True, level=1.0)
+    assert not ev._impact_at(burst, 70.0, 6, 1.0, 112.0)
+    # Only the exit burst's own spread near a reading just before it: no impact either.
+    assert not ev._impact_at(burst, 110.0, 6, 1.0, 117.0)
