@@ -420,6 +420,16 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     a :data:`SHALLOW_FLOOR_M` floor stops the element's drop. ``exit_delay_s``
     (:func:`exit_burst_delay_s`) is taken off the gap for the corrected sizes: the path model
     predicts the first contact.
+
+    A spall shorter than the element's corner reach at its Hertz approach, Delta(approach)
+    (physics.md A3), is bridged: the element's contact reaches the exit corner as it enters,
+    without an impact, and its load passes from the entry to the exit corner as its centre
+    crosses the spall's middle, where the vibration shows the exit (simulated 0.4-1.5 mm
+    spalls at 2-5 kN and 600-1800 rpm read the exit within 0.015-0.05 mm of the middle, the
+    first touch at 0-0.74 mm). When twice the baseline is under that reach and under the path
+    model's size, it is the size (``details['bridging']``; 'onset' marker only). Longer
+    spalls keep the path model: there the touch and the middle come close, and either can be
+    read (1 mm at 5 kN read either way at 15 dB).
     """
     args = (entry_marker, depth_m, defect_centre_angle_rad)
     base = baseline_size_m(bearing, gap_s, shaft_hz)
@@ -456,8 +466,16 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
                                    shaft_mass_kg=shaft_mass_kg)[0]
         floor_m = 0.5 * abs(corr_m - floored)
     landed_m = corr.exit_shortfall_sd_rad * bearing.outer_race_radius_m
-    uncertainty = math.sqrt((speed * sem_s) ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2
-                            + landed_m ** 2)
+    reach_m = corner_angle_rad(bearing, deflections.approach_m) * bearing.outer_race_radius_m
+    bridging = entry_marker == 'onset' and 2.0 * base < min(corr_m, reach_m)
+    if bridging:
+        # A bridging element: the exit reading is its load switch at the spall's middle.
+        corr_m = 2.0 * base
+        corr = PathCorrection(0.0, base / bearing.outer_race_radius_m, 0.0,
+                              corner_offset_m(bearing, base / bearing.outer_race_radius_m))
+        timing_m, model, floor_m, landed_m = 2.0 * speed * timing_s, 0.0, 0.0, 0.0
+    uncertainty = math.sqrt(((1.0 + bridging) * speed * sem_s) ** 2 + timing_m ** 2
+                            + model ** 2 + floor_m ** 2 + landed_m ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
@@ -466,7 +484,7 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         aliasing_score=float(score), correction=corr,
         details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s,
                  'event_timing_uncertainty_m': timing_m, 'depth_uncertainty_m': floor_m,
-                 'landed_height_uncertainty_m': landed_m})
+                 'landed_height_uncertainty_m': landed_m, 'bridging': bridging})
 
 
 def aliasing_decision(decision):

@@ -192,6 +192,9 @@ def test_an_unknown_depth_widens_the_uncertainty_where_a_floor_would_stop_the_dr
         floored = sizing.corrected_size_m(bearing, gap_s, 30.0, defl, 'onset',
                                           sizing.SHALLOW_FLOOR_M)[0]
         term = unknown.details['depth_uncertainty_m']
+        if unknown.details['bridging']:  # 0.2 ms: the load switch at the middle, no floor term
+            assert term == 0.0 and not floor_matters
+            continue
         assert term == pytest.approx(0.5 * abs(unknown.corrected_m - floored))
         assert known.details['depth_uncertainty_m'] == 0.0
         # A short spall's element never drops 0.1 mm; a long one's free flight would.
@@ -246,3 +249,22 @@ def test_the_size_is_continuous_where_the_drop_reaches_the_floor(bearing):
             for gap_s in (1e-3, 12e-3)]
     assert sizes[0] == pytest.approx(deep[0])  # no landing yet
     assert sizes[-1] < deep[1]  # the floor stops the drop
+
+
+def test_a_bridging_element_reads_its_load_switch_at_the_spalls_middle(bearing):
+    # A short spall at heavy load: the element's contact reaches both corners, so the exit
+    # reading is its centre at the middle and the size twice the baseline, below the path
+    # model's reading of the same gap as a first touch. A longer one keeps the path model.
+    defl = sizing.operating_deflections(bearing, 5000.0)
+    short = sizing.estimate_size(bearing, 0.14e-3, 1e-6, 30.0, defl, 100, 'onset')
+    touch, _ = sizing.corrected_size_m(bearing, 0.14e-3, 30.0, defl, 'onset')
+    assert short.details['bridging']
+    assert short.corrected_m == pytest.approx(2.0 * short.baseline_m)
+    assert 2.0 * short.baseline_m < touch
+    long_ = sizing.estimate_size(bearing, 1.2e-3, 1e-6, 30.0, defl, 100, 'onset')
+    assert not long_.details['bridging']
+    assert long_.corrected_m == pytest.approx(sizing.corrected_size_m(
+        bearing, 1.2e-3, 30.0, defl, 'onset')[0])
+    # The 'completion' marker reads the entry after the pivot: no load-switch reading.
+    assert not sizing.estimate_size(bearing, 0.14e-3, 1e-6, 30.0, defl, 100,
+                                    'completion').details['bridging']
