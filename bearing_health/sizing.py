@@ -468,21 +468,24 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     landed_m = corr.exit_shortfall_sd_rad * bearing.outer_race_radius_m
     reach_m = corner_angle_rad(bearing, deflections.approach_m) * bearing.outer_race_radius_m
     bridging = entry_marker == 'onset' and 2.0 * base < min(corr_m, reach_m)
+    gap_m = speed * sem_s  # the mean gap's standard error along the raceway
     if bridging:
-        # A bridging element: the exit reading is its load switch at the spall's middle.
+        # A bridging element: the exit reading is its load switch at the spall's middle, so
+        # the size is twice the distance from the entry (and so are its timing errors).
         corr_m = 2.0 * base
         corr = PathCorrection(0.0, base / bearing.outer_race_radius_m, 0.0,
                               corner_offset_m(bearing, base / bearing.outer_race_radius_m))
-        timing_m, model, floor_m, landed_m = 2.0 * speed * timing_s, 0.0, 0.0, 0.0
-    uncertainty = math.sqrt(((1.0 + bridging) * speed * sem_s) ** 2 + timing_m ** 2
-                            + model ** 2 + floor_m ** 2 + landed_m ** 2)
+        gap_m, timing_m, model, floor_m, landed_m = (2.0 * gap_m, 2.0 * speed * timing_s, 0.0,
+                                                     0.0, 0.0)
+    uncertainty = math.sqrt(gap_m ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2
+                            + landed_m ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
         corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base + spacing_m,
         corrected_unaliased_m=long_m, beyond_one_spacing=bool(beyond),
         aliasing_score=float(score), correction=corr,
-        details={'model_uncertainty_m': model, 'timing_uncertainty_m': speed * sem_s,
+        details={'model_uncertainty_m': model, 'timing_uncertainty_m': gap_m,
                  'event_timing_uncertainty_m': timing_m, 'depth_uncertainty_m': floor_m,
                  'landed_height_uncertainty_m': landed_m, 'bridging': bridging})
 
