@@ -725,20 +725,25 @@ def _impact_at(burst, at, pivot_n, level, exit_onset, factor=2.0):
                                   burst.kernel, factor))
 
 
-def _ring_down_end(power, start, stop, factor=10.0):
+def _ring_down_end(power, start, stop, hold_n, factor=10.0):
     """
     Index where the previous pass's exit response has died out of ``power[start:stop]``.
 
     The search window opens a tenth of a period after the previous exit, whose low-band
     response may still ring there (5 % damping at 2 kHz: a 1.6 ms decay). When the window
-    opens ``factor`` x above its median power, that ring-down lasts until the power first
-    falls to the median, and no de-stress onset can be read inside it; else ``start``.
+    opens ``factor`` x above its median power, that ring-down lasts until the power stays
+    under ``factor`` x the median for ``hold_n`` samples (its beats dip below it on the way),
+    and no de-stress onset can be read inside it; else ``start``.
     """
     typical = float(np.median(power[start:stop]))
     if not power[start] > factor * typical:
         return start
-    below = np.flatnonzero(power[start:stop] <= typical)
-    return start + int(below[0]) if below.size else stop
+    end = start
+    for i in np.flatnonzero(power[start:stop] > factor * typical) + start:
+        if i - end >= hold_n:
+            return end
+        end = i + 1
+    return end if stop - end >= hold_n else stop
 
 
 def _noise_power(values):
@@ -980,7 +985,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   f'{fs_hz:g} Hz (a short spall at high speed, or one outside '
                                   'the load zone, where the element carries little load)')
         entry_i = coherent if coherent is not None else entry_i
-    if entry_i < _ring_down_end(p_lo, start, stop):
+    if entry_i < _ring_down_end(p_lo, start, stop,
+                                max(8, int(0.5 * fs_hz / entry_band[0]))):
         raise SignalError("the entry reading lies in the previous pass's exit ring-down: the "
                           'entry-to-exit gap is not resolved (a short spall whose de-stress '
                           'merges with its exit)')

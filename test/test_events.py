@@ -275,11 +275,16 @@ def test_an_empty_landing_window_reads_no_landing():
 
 def test_a_window_opening_in_the_previous_ring_down_starts_where_it_has_died():
     quiet = np.full(200, 1.0)
-    assert ev._ring_down_end(quiet, 0, 200) == 0  # nothing rings: the window's start
+    assert ev._ring_down_end(quiet, 0, 200, 10) == 0  # nothing rings: the window's start
     ringing = quiet.copy()
     ringing[:60] = 100.0 * np.exp(-np.arange(60) / 8.0) + 1.5  # decays, then the floor
-    end = ev._ring_down_end(ringing, 0, 200)
-    assert 30 < end <= 60 and ringing[end] <= np.median(ringing)
+    end = ev._ring_down_end(ringing, 0, 200, 10)
+    assert 10 < end <= 30 and np.all(ringing[end:] <= 10.0 * np.median(ringing))
+    # A beat that dips under the level on the way does not end it.
+    beating = ringing.copy()
+    beating[:60] *= 1.0 + 0.99 * np.cos(np.arange(60) * 2.0 * np.pi / 12.0)
+    assert beating[6] < np.median(beating)  # a dip to the floor inside the ring-down
+    assert ev._ring_down_end(beating, 0, 200, 10) >= end
 
 
 def test_an_impact_at_the_entry_reading_is_no_de_stress():
