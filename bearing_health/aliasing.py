@@ -1138,7 +1138,7 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
 
 # --- feature 2: a burst while no element should be in a short spall ------------------------
 
-def _rest_burst(env, fs_hz, rows, guard_s, threshold):
+def _rest_burst(env, fs_hz, rows, guard_s, threshold, exit_guard_s):
     """
     Peak-to-floor ratio of the event-synchronous impact envelope in the rest window.
 
@@ -1151,14 +1151,19 @@ def _rest_burst(env, fs_hz, rows, guard_s, threshold):
     """
     best = None
     for column in (1, 0):
-        got = _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column)
+        got = _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard_s)
         if got is not None and (best is None or got[0] / got[1] > best[0] / best[1]):
             best = got
     return best
 
 
-def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column):
-    """Return ``(ratio, threshold)`` of the rest-window average aligned on ``rows[:, column]``."""
+def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard_s):
+    """
+    Return ``(ratio, threshold)`` of the rest-window average aligned on ``rows[:, column]``.
+
+    The window opens ``exit_guard_s`` after the exit burst's peak and closes ``guard_s``
+    before the next entry.
+    """
     ref = rows[:, column]
     # The rest window, exit to next entry, in samples from the alignment event.
     offset = int(round(float(np.median(rows[:, 1] - ref)) * fs_hz))
@@ -1177,7 +1182,7 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column):
     # of the earliest ones (2nd percentile), whose element's exit burst would come in early.
     length = n - offset
     start = (offset + int(np.argmax(avg[offset:offset + max(2, length // 3)])) + smooth
-             + int(guard_s * fs_hz))
+             + int(exit_guard_s * fs_hz))
     earliest = int(float(np.percentile(rows[:, 2] - ref, 2.0)) * fs_hz)
     stop = min(n - int(0.1 * length), earliest) - int(guard_s * fs_hz) - smooth
     if stop - start < 8:
@@ -1356,12 +1361,12 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
 
     # Feature 2: burst in the rest window (one-sided evidence for "beyond"), clear of the
     # exiting element's climb over the exit corner.
-    guard_s = max(2e-4, half_width / omega_c, _exit_climb_s(bearing, shaft_hz, load_n,
-                                                            gap_angle_rad, opt))
+    guard_s = max(2e-4, half_width / omega_c)
+    exit_guard_s = max(guard_s, _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, opt))
     try:
         if env is None:
             env = _impact_envelope(x, fs_hz, band_hz)
-        burst = _rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold)
+        burst = _rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold, exit_guard_s)
     except (ValueError, FloatingPointError, np.linalg.LinAlgError):
         burst = None
     evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]
@@ -1482,9 +1487,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     # element in the spall (at 300-450 rpm a misread exit put the exit's own burst there).
     if burst_fires and 'freq_ratio_measured' in evidence and (
             math.log(evidence['freq_ratio_measured']) >= lr_s):
-        burst_fires = False
-        freq_note = (f'{freq_note}; a burst in the rest window ({burst[0]:.1f} x floor), but '
-                     f'the frequency ratio shows no more shift than the shorter spall')
+        return AliasingDecision(None, 0.5, evidence,
+                                f'undetermined: a burst in the rest window ({burst[0]:.1f} x '
+                                f'floor), but the frequency ratio shows no more shift than the '
+                                f'shorter spall; {freq_note}')
     if burst_fires:
         # Strength grows with the ratio above the threshold; agreement of the ratio adds.
         log_odds = 2.0 * math.log(burst[0] / burst[1]) + 1.0

@@ -346,6 +346,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                 event_timing_s=math.hypot(EXIT_ONSET_SAMPLES,
                                                           ENTRY_ONSET_SAMPLES) / fs,
                                 exit_delay_s=exit_delay)
+    result.extra['bridging'] = size.details['bridging']
+    if size.details['bridging']:  # no impact at the exit: no impact time was taken off
+        result.extra['exit_delay_ms'] = 0.0
     result.passes_used = events.passes_used
     result.entry_exit_angle_deg = math.degrees(size.gap_angle_rad)
     result.defect_size_mm = size.reported_m * 1e3

@@ -704,18 +704,23 @@ def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, 
         return None
 
 
-def _impact_at(burst, at, pivot_n, level, exit_onset, factor=2.0):
+def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):
     """
     Whether the timing-band ensemble holds an impact at an entry reading ``at`` (index).
 
     The de-stress is a smooth load drop over about a pivot, with its response below the
-    timing band (physics.md B); an arrival above ``level`` there, from a pivot before the
-    reading to half a pivot after it (the release comes later), that is no spread of the exit
-    burst (:func:`_above_spread`, from ``exit_onset`` to its peak) is an impact: at light load
-    and low speed a first exit touch, two milliseconds before the exit burst, was read as the
+    timing band (physics.md B; the caller asks for a pivot of at least 3 samples: at 25.6 kHz
+    a one-sample pivot is a step, 2.2 x the level there, where a 3-sample one at 51.2 kHz
+    gave 0.35 x); an arrival above ``level``
+    there, from a pivot before the reading (not before the window's ``start``) to half a pivot
+    after it (the release comes later), that is no spread of the exit burst
+    (:func:`_above_spread`, from ``exit_onset`` to its peak) is an impact: at light load and
+    low speed a first exit touch, two milliseconds before the exit burst, was read as the
     entry of an 11 mm spall.
     """
-    a = max(int(math.floor(at)) - pivot_n, 0)
+    if not math.isfinite(at):
+        return False
+    a = max(int(math.floor(at)) - pivot_n, start, 0)
     b = min(int(math.ceil(at)) + max(1, pivot_n // 2), int(math.floor(exit_onset)))
     if b <= a:
         return False
@@ -990,8 +995,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         raise SignalError("the entry reading lies in the previous pass's exit ring-down: the "
                           'entry-to-exit gap is not resolved (a short spall whose de-stress '
                           'merges with its exit)')
-    if _impact_at(burst, entry_i, max(1, int(round(pivot_s * fs_hz))), level_hi,
-                  exit_i - quiet_n):
+    pivot_n = int(round(pivot_s * fs_hz))
+    if pivot_n >= 3 and _impact_at(burst, entry_i, pivot_n, level_hi, start, exit_i - quiet_n):
         raise SignalError('the entry reading is an impact in the timing band, not a de-stress: '
                           'the entry is not resolved (at light load a first exit touch can '
                           'stand out more than the de-stress)')

@@ -427,9 +427,11 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     crosses the spall's middle, where the vibration shows the exit (simulated 0.4-1.5 mm
     spalls at 2-5 kN and 600-1800 rpm read the exit within 0.015-0.05 mm of the middle, the
     first touch at 0-0.74 mm). When twice the baseline is under that reach and under the path
-    model's size, it is the size (``details['bridging']``; 'onset' marker only). Longer
-    spalls keep the path model: there the touch and the middle come close, and either can be
-    read (1 mm at 5 kN read either way at 15 dB).
+    model's size, it is the size (``details['bridging']``; 'onset' marker only), with half
+    the difference from the path model's reading as its model uncertainty (the size jumps by
+    that at the reach). Up to twice the reach a centred element still touches both corners,
+    but it first touches the exit corner on its way in, and either event can be read (1 mm at
+    5 kN read either way at 15 dB): those keep the path model.
     """
     args = (entry_marker, depth_m, defect_centre_angle_rad)
     base = baseline_size_m(bearing, gap_s, shaft_hz)
@@ -471,12 +473,14 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     gap_m = speed * sem_s  # the mean gap's standard error along the raceway
     if bridging:
         # A bridging element: the exit reading is its load switch at the spall's middle, so
-        # the size is twice the distance from the entry (and so are its timing errors).
+        # the size is twice the distance from the entry (and so are its timing errors). Near
+        # the reach either event can be read: half the two readings' difference (the jump at
+        # the regime's edge) is the model term.
+        model = 0.5 * (corr_m - 2.0 * base)
         corr_m = 2.0 * base
         corr = PathCorrection(0.0, base / bearing.outer_race_radius_m, 0.0,
                               corner_offset_m(bearing, base / bearing.outer_race_radius_m))
-        gap_m, timing_m, model, floor_m, landed_m = (2.0 * gap_m, 2.0 * speed * timing_s, 0.0,
-                                                     0.0, 0.0)
+        gap_m, timing_m, floor_m, landed_m = 2.0 * gap_m, 2.0 * speed * timing_s, 0.0, 0.0
     uncertainty = math.sqrt(gap_m ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2
                             + landed_m ** 2)
     beyond, score = aliasing if aliasing is not None else (False, float('nan'))

@@ -2,6 +2,7 @@
 
 import math
 
+from bearing_health import aliasing as aliasing_module
 from bearing_health.aliasing import (_band_sos, _checked_lp_vote, _combine_readings,
                                      _exit_climb_s,
                                      _filtfilt, _low_band, _range_vote, _same_mode,
@@ -430,13 +431,9 @@ def test_grid_away_from_the_boundary():
             continue
         decided += 1
         correct += decision.beyond_one_spacing == (deg > phi_deg)
-    # Coverage floor, 11 of 16 decided on main: readings with less shift than a compressed
-    # shorter spall (the roller on its default structure) decide nothing. It was 13 before the
-    # rest-window burst had to clear the exiting element's climb over the exit corner: that
-    # guard turned 22 of 26 wrong "beyond" calls of a 900-case sweep (300-450 rpm, deep
-    # spalls) into undetermined, and it costs the roller's two longer spalls at 600 rpm here,
-    # whose burst comes within that climb. A wrong call outweighs an undetermined one.
-    assert decided >= 11
+    # Coverage floor (13 of 16 decided on main): readings with less shift than a compressed
+    # shorter spall (the roller on its default structure) decide nothing.
+    assert decided >= 0.8 * len(GRID)
     assert correct == decided
 
 
@@ -467,3 +464,17 @@ def test_the_exit_climb_is_longer_at_low_speed_and_for_a_deeper_drop():
         defect_depth_m=0.05e-3))
     assert shallow < slow
     assert slow < gap / cage_speed_rad_s(B6205, 5.0)  # shorter than the whole gap here
+
+
+def test_a_burst_against_a_ratio_with_no_more_shift_than_the_shorter_spall_decides_nothing(
+        monkeypatch):
+    # A burst in the rest window says "longer"; a frequency ratio with less shift than even the
+    # shorter spall says it cannot be longer: undetermined, never either way.
+    case = Case(B6205, 50.0, 600.0, 2000.0, seed=3)
+    assert case.decide().beyond_one_spacing is True  # decided by the burst on main
+    monkeypatch.setattr(aliasing_module, '_frequency_ratio',
+                        lambda *args, **kw: (0.95, 2000.0, 1900.0, [0.95], [0.95] * 5,
+                                             [0.05, 0.05]))
+    decision = case.decide()
+    assert decision.beyond_one_spacing is None
+    assert 'no more shift than the shorter spall' in decision.reason

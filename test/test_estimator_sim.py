@@ -138,7 +138,7 @@ def test_an_entry_in_the_previous_exits_ring_down_is_refused_not_sized():
         radial_load_n=2000, snr_db=SNR_DB, seed=1)
     res = estimate_recording(dynamics.simulate(params, 1.0), decide_aliasing=False)
     assert res.fault_detected and res.fault_type == 'outer_race'
-    assert np.isnan(res.defect_size_mm) and 'not resolved' in res.message
+    assert np.isnan(res.defect_size_mm) and 'ring-down' in res.message
 
 
 def test_a_first_exit_touch_read_as_the_entry_is_refused_not_sized():

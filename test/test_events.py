@@ -290,9 +290,12 @@ def test_a_window_opening_in_the_previous_ring_down_starts_where_it_has_died():
 def test_an_impact_at_the_entry_reading_is_no_de_stress():
     # An arrival (power 20) at an entry reading 50 samples before the exit burst: an impact.
     burst = _merged_burst([(70, 20.0), (120, 100.0)], True, level=1.0)
-    assert ev._impact_at(burst, 70.0, 6, 1.0, 112.0)
+    assert ev._impact_at(burst, 70.0, 6, 1.0, 0, 112.0)
+    # The window's start bounds the look back (the previous pass's tail lies before it).
+    assert not ev._impact_at(burst, 60.0, 6, 1.0, 62, 112.0)
+    assert not ev._impact_at(burst, float('nan'), 6, 1.0, 0, 112.0)
     # Nothing in the timing band there (a smooth de-stress): no impact.
     burst = _merged_burst([(120, 100.0)], True, level=1.0)
-    assert not ev._impact_at(burst, 70.0, 6, 1.0, 112.0)
+    assert not ev._impact_at(burst, 70.0, 6, 1.0, 0, 112.0)
     # Only the exit burst's own spread near a reading just before it: no impact either.
-    assert not ev._impact_at(burst, 110.0, 6, 1.0, 117.0)
+    assert not ev._impact_at(burst, 110.0, 6, 1.0, 0, 117.0)

@@ -261,6 +261,9 @@ def test_a_bridging_element_reads_its_load_switch_at_the_spalls_middle(bearing):
     assert short.details['bridging']
     assert short.corrected_m == pytest.approx(2.0 * short.baseline_m)
     assert 2.0 * short.baseline_m < touch
+    # Near the reach either event can be read: half the two readings' difference is stated.
+    assert short.details['model_uncertainty_m'] == pytest.approx(0.5 * (touch - short.corrected_m))
+    assert short.uncertainty_m >= short.details['model_uncertainty_m']
     long_ = sizing.estimate_size(bearing, 1.2e-3, 1e-6, 30.0, defl, 100, 'onset')
     assert not long_.details['bridging']
     assert long_.corrected_m == pytest.approx(sizing.corrected_size_m(
