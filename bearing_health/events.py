@@ -469,7 +469,7 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
     return k, release + tolerance
 
 
-def _floor_landing(burst, lo, hi, level, factor=2.0):
+def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
     """
     Onset index of the element's landing on the spall's floor, between ``lo`` and ``hi``.
 
@@ -477,14 +477,17 @@ def _floor_landing(burst, lo, hi, level, factor=2.0):
     landing is an impact of its own, after the release from the entry corner and before the
     exit burst, with quiet rolling on the floor after it (the three-event path: entry,
     landing, exit). It is the first rise of the ensemble above ``level`` there that stands
-    ``factor`` x above what the exit burst (from ``hi`` to its peak) spreads ahead of itself
-    through the zero-phase band kernel (:func:`_above_spread`). None when there is none. In a
+    ``factor`` x above what the exit burst (from ``spread_from``, default ``hi``, to its peak)
+    spreads ahead of itself through the zero-phase band kernel (:func:`_above_spread`): any
+    impact of its own before the exit (:func:`_impact_at` asks the same). None when there is
+    none. In a
     deep spall at light load it can be the exit corner's first touch, when the re-stress comes
     later than the exit burst bridges: the depth read there is then a lower bound.
     """
     energy = burst.energy
     i = max(int(math.ceil(lo)), 1)
     hi = min(int(math.floor(hi)), burst.stop)
+    spread_from = hi if spread_from is None else min(int(math.floor(spread_from)), burst.stop)
     while i < hi:
         if energy[i] <= level:
             i += 1
@@ -493,7 +496,7 @@ def _floor_landing(burst, lo, hi, level, factor=2.0):
         while end < hi and energy[end] > level:
             end += 1
         top = i + int(np.argmax(energy[i:end]))
-        if _above_spread(energy, top, hi, burst.stop, burst.kernel, factor):
+        if _above_spread(energy, top, spread_from, burst.stop, burst.kernel, factor):
             return _crossing(energy, i, level)
         i = end
     return None
@@ -720,14 +723,9 @@ def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):
     """
     if not math.isfinite(at):
         return False
-    a = max(int(math.floor(at)) - pivot_n, start, 0)
+    a = max(int(math.floor(at)) - pivot_n, start)
     b = min(int(math.ceil(at)) + max(1, pivot_n // 2), int(math.floor(exit_onset)))
-    if b <= a:
-        return False
-    top = a + int(np.argmax(burst.energy[a:b]))
-    return bool(burst.energy[top] > level
-                and _above_spread(burst.energy, top, int(math.floor(exit_onset)), burst.stop,
-                                  burst.kernel, factor))
+    return _floor_landing(burst, a, b, level, exit_onset, factor) is not None
 
 
 def _ring_down_end(power, start, stop, hold_n, factor=10.0):
