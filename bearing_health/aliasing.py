@@ -368,22 +368,18 @@ def _find_exits(env, fs_hz, period_s):
 def _pair_events(exits, entries, gap_s, period_s):
     """Return (entry, exit, next_entry) rows, seconds, one per usable pass."""
     exits = np.sort(np.asarray(exits, dtype=np.float64))
-    if entries is None:
-        starts = exits - gap_s
-    else:
+    starts = exits - gap_s
+    if entries is not None and len(entries):
+        # Each exit's latest earlier entry, when close enough before it to be its own.
         entries = np.sort(np.asarray(entries, dtype=np.float64))
-        starts = np.full(exits.size, np.nan)
-        for i, t in enumerate(exits):
-            j = np.searchsorted(entries, t) - 1
-            if j >= 0 and 0.0 < t - entries[j] < min(1.5 * gap_s + 0.1 * period_s, period_s):
-                starts[i] = entries[j]
-        starts = np.where(np.isnan(starts), exits - gap_s, starts)
-    rows = []
-    for i in range(exits.size - 1):
-        nxt = starts[i + 1]
-        if starts[i] < exits[i] < nxt and exits[i + 1] - exits[i] < 1.5 * period_s:
-            rows.append((starts[i], exits[i], nxt))
-    return np.array(rows).reshape(-1, 3)
+        j = np.searchsorted(entries, exits) - 1
+        before = entries[np.maximum(j, 0)]
+        lag = exits - before
+        own = (j >= 0) & (lag > 0.0) & (lag < min(1.5 * gap_s + 0.1 * period_s, period_s))
+        starts = np.where(own, before, starts)
+    keep = ((starts[:-1] < exits[:-1]) & (exits[:-1] < starts[1:])
+            & (exits[1:] - exits[:-1] < 1.5 * period_s))
+    return np.column_stack((starts[:-1][keep], exits[:-1][keep], starts[1:][keep]))
 
 
 # --- feature 1: frequency ratio of the mode in the two stiffness states -------------------
@@ -713,20 +709,18 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
 
 def _window_matrix(y, fs_hz, windows, min_samples):
     """Stack the windows' samples, zero-padded, with a mask; rows too short are dropped."""
-    segs = []
-    for a, b in windows:
-        i0, i1 = int(math.ceil(a * fs_hz)), int(math.floor(b * fs_hz))
-        if i0 >= 0 and i1 <= y.size and i1 - i0 >= min_samples:
-            segs.append(y[i0:i1])
-    if not segs:
+    w = np.asarray(windows, dtype=np.float64).reshape(-1, 2)
+    i0 = np.ceil(w[:, 0] * fs_hz).astype(np.int64)
+    i1 = np.floor(w[:, 1] * fs_hz).astype(np.int64)
+    ok = (i0 >= 0) & (i1 <= y.size) & (i1 - i0 >= min_samples)
+    if not np.any(ok):
         return None, None
-    n = max(s.size for s in segs)
-    data = np.zeros((len(segs), n))
-    mask = np.zeros((len(segs), n))
-    for i, seg in enumerate(segs):
-        data[i, :seg.size] = seg
-        mask[i, :seg.size] = 1.0
-    return data, mask
+    i0, lengths = i0[ok], (i1 - i0)[ok]
+    inside = np.arange(lengths.max())[None, :] < lengths[:, None]
+    # One gather for all rows (indices past a row's end are clipped, then masked out).
+    data = np.where(inside, y[np.minimum(i0[:, None] + np.arange(inside.shape[1]), y.size - 1)],
+                    0.0)
+    return data, inside.astype(np.float64)
 
 
 def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
@@ -747,16 +741,19 @@ def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
         return None
     data = np.array(segs)
     nfft = 1 << int(math.ceil(math.log2(16 * n)))
-    power = np.mean(np.abs(np.fft.rfft(data[:, :n] * hann_window(n), nfft)) ** 2, axis=0)
+    spectra = np.fft.rfft(data * hann_window(n), nfft)
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
     lo, hi = band_hz if band_hz is not None else (0.8 * f_guess_hz, 1.25 * f_guess_hz)
     band = np.flatnonzero((freqs >= lo) & (freqs <= hi))
     if band.size < 3:
         return None
-    k = int(band[np.argmax(power[band])])
-    if k in (band[0], band[-1]):
+    # The power in the band alone (the peak and its two neighbours lie in it).
+    power = np.mean(np.abs(spectra[:, band[0]:band[-1] + 1]) ** 2, axis=0)
+    i = int(np.argmax(power))
+    if i in (0, power.size - 1):
         return None
-    lp = np.log(power[k - 1:k + 2] + 1e-300)
+    k = int(band[i])
+    lp = np.log(power[i - 1:i + 2] + 1e-300)
     shift = 0.5 * (lp[0] - lp[2]) / (lp[0] - 2.0 * lp[1] + lp[2])
     return float(freqs[k] + shift * (freqs[1] - freqs[0]))
 
@@ -1200,7 +1197,7 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard
 
 # --- the decision ---------------------------------------------------------------------------
 
-def _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, options):
+def _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, options, deflections=None):
     """
     Time (s) from the element's first exit-corner touch to its re-stress (A3 Delta(h)).
 
@@ -1209,9 +1206,13 @@ def _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, options):
     carries it up the corner at the cage speed until it is pinched against the inner ring
     again, at the ring's extra drop plus the Hertz approach: its rebounds fill that time after
     the exit marker. At 300 rpm a 1 mm drop takes several ms, which the rest window of a
-    short spall would otherwise take for an event with nothing in the spall.
+    short spall would otherwise take for an event with nothing in the spall. ``deflections``:
+    :func:`bearing_health.sizing.operating_deflections` at the load and the spall position
+    (reuse; computed when None).
     """
-    deflections = sizing.operating_deflections(bearing, load_n, options.defect_centre_angle_rad)
+    if deflections is None:
+        deflections = sizing.operating_deflections(bearing, load_n,
+                                                   options.defect_centre_angle_rad)
     strike = sizing.path_correction(bearing, gap_angle_rad, shaft_hz, deflections, 'onset',
                                     options.defect_depth_m, options.defect_centre_angle_rad)
     loaded = deflections.inner_ring_extra_drop_m + deflections.approach_m
@@ -1260,7 +1261,7 @@ def _options(options):
 
 
 def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exit_times_s=None,
-                    entry_times_s=None, **options):
+                    entry_times_s=None, deflections=None, **options):
     """
     Decide whether an outer-race spall is longer than one element spacing (physics.md D5).
 
@@ -1282,6 +1283,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         Per-pass detected exit (impact) and entry times, seconds from the first sample. Without
         exits the impacts are located here from the pass period; without entries they are
         exits minus the gap time.
+    deflections : OperatingDeflections, optional
+        :func:`bearing_health.sizing.operating_deflections` at ``load_n`` and the option
+        ``defect_centre_angle_rad``, when the caller has them (computed when None).
     **options
         Fields of :class:`AliasingOptions` (or ``options=AliasingOptions(...)``).
 
@@ -1362,7 +1366,8 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     # Feature 2: burst in the rest window (one-sided evidence for "beyond"), clear of the
     # exiting element's climb over the exit corner.
     guard_s = max(2e-4, half_width / omega_c)
-    exit_guard_s = max(guard_s, _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, opt))
+    exit_guard_s = max(guard_s, _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, opt,
+                                              deflections))
     try:
         if env is None:
             env = _impact_envelope(x, fs_hz, band_hz)

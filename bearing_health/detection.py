@@ -10,7 +10,6 @@ family above a threshold is the decision.
 """
 
 from dataclasses import dataclass, field
-import warnings
 
 from bearing_health.bearing import fault_frequencies
 import numpy as np
@@ -79,14 +78,6 @@ def _background(amp, freqs, width_hz):
     return ndimage.median_filter(amp, size=size, mode='nearest') + 1e-30
 
 
-def _line_db(rel_db, freqs, f_hz, half_width_bins):
-    df = freqs[1] - freqs[0]
-    b = int(round(f_hz / df))
-    if b - half_width_bins < 1 or b + half_width_bins >= rel_db.size:
-        return np.nan
-    return float(rel_db[b - half_width_bins:b + half_width_bins + 1].max())
-
-
 def _peaks_db(rel_db, freqs, lines_hz, half_width_bins):
     """
     Return the peak of ``rel_db`` within +-``half_width_bins`` of each line (NaN outside).
@@ -97,9 +88,25 @@ def _peaks_db(rel_db, freqs, lines_hz, half_width_bins):
     bins = np.rint(np.asarray(lines_hz) / (freqs[1] - freqs[0])).astype(int)
     valid = (bins - half_width_bins >= 1) & (bins + half_width_bins < rel_db.size)
     clipped = np.clip(bins, half_width_bins, rel_db.size - 1 - half_width_bins)
-    peak = np.max(np.stack([rel_db[clipped + j] for j in range(-half_width_bins,
-                                                               half_width_bins + 1)]), axis=0)
+    peak = rel_db[clipped - half_width_bins]
+    for j in range(1 - half_width_bins, half_width_bins + 1):  # running max: no stacked copy
+        np.maximum(peak, rel_db[clipped + j], out=peak)
     return np.where(valid, peak, np.nan)
+
+
+def _nanmedian_rows(values):
+    """
+    Return the median of each row of a 2-D array, ignoring NaN (NaN for an all-NaN row).
+
+    As ``numpy.nanmedian(values, axis=1)`` (the mean of the two middle values of an even
+    count), from one sort: NaN sorts last, so a row's valid values lead it.
+    """
+    ordered = np.sort(values, axis=1)
+    count = values.shape[1] - np.count_nonzero(np.isnan(values), axis=1)
+    rows = np.arange(values.shape[0])
+    low = ordered[rows, np.maximum(count - 1, 0) // 2]
+    high = ordered[rows, count // 2]
+    return np.where(count > 0, (low + high) / 2.0, np.nan)
 
 
 def relative_db(freqs_hz, amplitude, bearing, shaft_hz):
@@ -129,35 +136,34 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     counts = valid.sum(axis=1)
     if not np.any(counts):
         return FamilyScore(fault_type, -np.inf, np.nan, 1.0, ())
-    means = np.where(counts > 0, np.nansum(np.where(valid, peak, 0.0), axis=1)
+    means = np.where(counts > 0, np.sum(np.where(valid, peak, 0.0), axis=1)
                      / np.maximum(counts, 1), -np.inf)
     i_best = int(np.argmax(means))
     value, scale = float(means[i_best]), float(scales[i_best])
     heights = tuple(float(h) for h in peak[i_best][valid[i_best]])
     sidebands = ()
     if sideband_hz:
-        f0 = base_hz * scale
-        sb = []
-        for k in range(1, n_harmonics + 1):
-            for sign in (-1, 1):
-                h = _line_db(rel_db, freqs, k * f0 + sign * sideband_hz * scale, half_width_bins)
-                if np.isfinite(h):
-                    sb.append(h)
-        sidebands = tuple(sb)
+        # k f0 -+ the sideband, harmonic by harmonic (lower first), those inside the spectrum.
+        lines = (np.arange(1, n_harmonics + 1)[:, None] * (base_hz * scale)
+                 + np.array([-sideband_hz, sideband_hz])[None, :] * scale).ravel()
+        sb = _peaks_db(rel_db, freqs, lines, half_width_bins)
+        sidebands = tuple(float(h) for h in sb[np.isfinite(sb)])
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 
 
 def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n_harmonics=4,
-                 threshold_db=DETECTION_THRESHOLD_DB):
+                 threshold_db=DETECTION_THRESHOLD_DB, rel_db=None):
     """
     Decide the fault type from a squared-envelope spectrum ``(freqs_hz, amplitude)``.
 
     ``shaft_hz`` is the nominal shaft speed; lines are searched within +-``speed_tolerance``
-    of their kinematic positions. Returns a :class:`Detection`.
+    of their kinematic positions. ``rel_db``: :func:`relative_db` of the spectrum (reuse;
+    computed when None). Returns a :class:`Detection`.
     """
     freqs = np.asarray(freqs_hz, dtype=np.float64)
     ff = fault_frequencies(bearing, shaft_hz)
-    rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
+    if rel_db is None:
+        rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
     # Inner-race sidebands at +-f_s need the scale of the shaft speed, so pass it as such.
     families = {
         OUTER_RACE: (ff.bpfo_hz, 0.0),
@@ -200,11 +206,8 @@ def sideband_heights_db(freqs_hz, rel_db, line_hz, spacings_hz, n_harmonics,
     centres = line_hz * np.arange(1, n_harmonics + 1)
     lines = np.concatenate([centres[None, :] - spacings[:, None],
                             centres[None, :] + spacings[:, None]], axis=1)
-    peak = _peaks_db(rel_db, freqs, lines, half_width_bins)
-    with np.errstate(invalid='ignore'), warnings.catch_warnings():
-        warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN rows become -inf below
-        heights = np.nanmedian(peak, axis=1)
-    return np.where(np.isfinite(heights), heights, -np.inf)
+    heights = _nanmedian_rows(_peaks_db(rel_db, freqs, lines, half_width_bins))
+    return np.where(np.isfinite(heights), heights, -np.inf)  # all-NaN rows: -inf
 
 
 def sideband_spacing(freqs_hz, rel_db, line_hz, low_hz, high_hz, n_harmonics=3,
@@ -263,18 +266,20 @@ MIN_SIDEBAND_BINS = 6
 
 
 def speed_readings(freqs_hz, amplitude, bearing, shaft_hz, line_hz, speed_tolerance=0.015,
-                   n_harmonics=3):
+                   n_harmonics=3, rel_db=None):
     """
     Return a :class:`SpeedCheck` for each other reading of a line found as BPFO at shaft_hz.
 
     The line is read as BPFI of a shaft rate s (sidebands at +-s) and as 2 BSF of a shaft rate
     s (sidebands at +-FTF(s)); readings within ``speed_tolerance`` of ``shaft_hz``, or whose
     sidebands would sit in the line's own window, are left out. Each gives the measured
-    sideband heights; :func:`check_speed` decides.
+    sideband heights; :func:`check_speed` decides. ``rel_db``: :func:`relative_db` of the
+    spectrum (reuse; computed when None).
     """
     freqs = np.asarray(freqs_hz, dtype=np.float64)
     df = freqs[1] - freqs[0]
-    rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
+    if rel_db is None:
+        rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
     n = int(min(n_harmonics, (freqs[-1] - 2.2 * shaft_hz) // line_hz))
     if n < 1:
         return []
@@ -307,7 +312,7 @@ def speed_readings(freqs_hz, amplitude, bearing, shaft_hz, line_hz, speed_tolera
 
 
 def check_speed(freqs_hz, amplitude, bearing, shaft_hz, detection, speed_tolerance=0.015,
-                n_harmonics=3):
+                n_harmonics=3, rel_db=None):
     """
     Check an outer-race decision's speed by the sidebands of its line; None when consistent.
 
@@ -317,12 +322,14 @@ def check_speed(freqs_hz, amplitude, bearing, shaft_hz, detection, speed_toleran
     MSSP 25, section 3). When the found line, read as BPFI (or 2 BSF) of a shaft rate that
     differs from ``shaft_hz`` by more than ``speed_tolerance``, carries clear sidebands at the
     spacing that reading predicts (:func:`speed_readings`), the given speed is wrong: the
-    strongest such reading is returned.
+    strongest such reading is returned. ``rel_db``: :func:`relative_db` of the spectrum (reuse;
+    computed when None).
     """
     if detection.fault_type != OUTER_RACE or not np.isfinite(detection.fundamental_hz):
         return None
     fits = [r for r in speed_readings(freqs_hz, amplitude, bearing, shaft_hz,
-                                      detection.fundamental_hz, speed_tolerance, n_harmonics)
+                                      detection.fundamental_hz, speed_tolerance, n_harmonics,
+                                      rel_db)
             if r.sideband_db >= SIDEBAND_THRESHOLD_DB
             and r.sideband_db - r.median_db >= SIDEBAND_CONTRAST_DB
             and r.sideband_db - r.given_db >= SIDEBAND_OVER_GIVEN_DB]

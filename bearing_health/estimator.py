@@ -231,10 +231,11 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         env, env_fs = sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
                                                      max_env_hz)
         freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
+        rel_db = det.relative_db(freqs, amp, bearing, shaft_hz)  # the speed check's too
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
-                                           threshold_db=opt.detection_threshold_db), band,
-                          (freqs, amp)))
-    decision, band, (freqs, amp) = max(decisions, key=lambda d: max(
+                                           threshold_db=opt.detection_threshold_db,
+                                           rel_db=rel_db), band, (freqs, amp, rel_db)))
+    decision, band, (freqs, amp, rel_db) = max(decisions, key=lambda d: max(
         s.score_db for s in d[0].scores.values()))
     result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
                        'exit_times_s': None}
@@ -246,7 +247,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                     'load_n': None, 'defect_size_mm_corrected_short': None,
                     'spectrum_band_hz': [0.0, 0.5 * fs] if band is None else list(band)}
     # A wrong given speed can put an inner-race (or ball) line on BPFO: its sidebands say so.
-    wrong_speed = det.check_speed(freqs, amp, bearing, shaft_hz, decision, opt.speed_tolerance)
+    wrong_speed = det.check_speed(freqs, amp, bearing, shaft_hz, decision, opt.speed_tolerance,
+                                  rel_db=rel_db)
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
     if decision.fault_type != det.OUTER_RACE:
@@ -315,7 +317,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         if depth is not None:
             known['defect_depth_m'] = depth
         aliasing, alias_note, alias_evidence = _aliasing(x, fs, bearing, shaft_eff, load_n,
-                                                         events, known)
+                                                         events, known, defl)
         result.extra['aliasing_evidence'] = {k: v for k, v in alias_evidence.items()
                                              if isinstance(v, (bool, int, float, str))}
     else:
@@ -479,20 +481,22 @@ def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, res
     return result
 
 
-def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known):
+def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known, deflections=None):
     """
     Return ``((beyond_one_spacing, confidence), note, evidence)``: the one-spacing decision.
 
     Uses :func:`bearing_health.aliasing.decide_aliasing` (physics.md D5). When it cannot
     decide, the defect is taken as within one spacing (timing alone cannot tell), the message
     says so and gives the size it would have if longer. ``known``: spall depth and position
-    when the user gives them (the stiffness predictions depend on both).
+    when the user gives them (the stiffness predictions depend on both); ``deflections``: the
+    operating deflections at that load and position (reuse).
     """
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
         decision = decide_aliasing(x, fs, bearing, shaft_hz, load_n, gap_angle,
                                    exit_times_s=events.exit_times_s,
-                                   entry_times_s=events.entry_times_s, **known)
+                                   entry_times_s=events.entry_times_s,
+                                   deflections=deflections, **known)
     except BearingHealthError as error:
         return ((False, float('nan')), f'one-spacing decision failed ({error}): within one '
                 'spacing assumed', {'decided': False})

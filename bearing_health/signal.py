@@ -34,13 +34,14 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
         raise SignalError(f'fs_hz = {fs_hz!r}: the sample rate must be a positive number')
     if x.size < min_samples:
         raise SignalError(f'signal has {x.size} samples: need at least {min_samples}')
-    bad = ~np.isfinite(x)
-    if bad.any():
-        raise SignalError(f'signal has {int(bad.sum())} non-finite samples (NaN/inf)')
-    spread = float(np.ptp(x))
-    if spread <= 1e-12 * max(1.0, float(np.abs(x).max())):
-        raise SignalError('signal is constant: nothing to analyse')
+    # One pass each for the extremes: a NaN or inf sample makes one of them non-finite.
     top, bottom = x.max(), x.min()
+    if not (np.isfinite(top) and np.isfinite(bottom)):
+        bad = int(np.count_nonzero(~np.isfinite(x)))
+        raise SignalError(f'signal has {bad} non-finite samples (NaN/inf)')
+    spread = float(top - bottom)
+    if spread <= 1e-12 * max(1.0, float(max(top, -bottom))):
+        raise SignalError('signal is constant: nothing to analyse')
     tol = 1e-9 * spread
     at_rails = np.count_nonzero(x >= top - tol) + np.count_nonzero(x <= bottom + tol)
     if at_rails > max(4, clip_fraction * x.size):
@@ -159,9 +160,10 @@ def _band_kurtoses(spectrum, bins):
     while sp_fft.next_fast_len(size) != size:
         size -= 1
     rows = np.stack([spectrum[lo:lo + size] for lo, _ in bins])
-    p = np.abs(sp_fft.ifft(rows, axis=1)) ** 2
+    p = _power(sp_fft.ifft(rows, axis=1, overwrite_x=True))
     m2 = p.mean(axis=1)
-    m4 = (p * p).mean(axis=1)
+    p *= p
+    m4 = p.mean(axis=1)
     with np.errstate(divide='ignore', invalid='ignore'):
         return np.where(m2 > 0, m4 / (m2 * m2) - 2.0, -np.inf)
 
@@ -214,9 +216,28 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
 
 # --- envelopes ------------------------------------------------------------------------------
 
+def _power(c):
+    """
+    Return ``|c|^2`` of a complex array as the sum of squares, squaring ``c`` in place.
+
+    For temporaries (inverse FFTs): one pass over contiguous memory, no square root (np.abs).
+    """
+    v = c.view(np.float64)
+    np.multiply(v, v, out=v)
+    return v[..., 0::2] + v[..., 1::2]
+
+
+@functools.lru_cache(maxsize=8)
+def _bin_freqs(size, n, fs_hz):
+    """Return the frequencies (hertz) of ``size`` rfft bins (cached, read-only)."""
+    freqs = np.arange(size) * (fs_hz / n)
+    freqs.flags.writeable = False
+    return freqs
+
+
 def _band_bins(size, n, fs_hz, band_hz):
     """Return the rfft bins ``[lo, hi)`` of a band (None: all positive frequencies)."""
-    freqs = np.arange(size) * (fs_hz / n)
+    freqs = _bin_freqs(size, n, fs_hz)
     lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
     return (int(np.searchsorted(freqs, max(lo, 0.0), side='right')),
             int(np.searchsorted(freqs, hi, side='right')))
@@ -242,12 +263,12 @@ def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
         gain[:edge] *= ramp
         gain[gain.size - edge:] *= ramp[::-1]
     full[lo_bin:hi_bin] = gain * spectrum[lo_bin:hi_bin]
-    return sp_fft.ifft(full)
+    return sp_fft.ifft(full, overwrite_x=True)
 
 
 def squared_envelope_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     """Squared envelope |analytic band signal|^2 from an rfft (:func:`analytic_band_rfft`)."""
-    return np.abs(analytic_band_rfft(spectrum, n, fs_hz, band_hz, taper)) ** 2
+    return _power(analytic_band_rfft(spectrum, n, fs_hz, band_hz, taper))
 
 
 def squared_envelope_decimated(spectrum, n, fs_hz, band_hz, max_hz):
@@ -269,8 +290,7 @@ def squared_envelope_decimated(spectrum, n, fs_hz, band_hz, max_hz):
         return squared_envelope_rfft(spectrum, n, fs_hz, band_hz), fs_hz
     base = np.zeros(m, dtype=np.complex128)
     base[:hi_bin - lo_bin] = 2.0 * spectrum[lo_bin:hi_bin]
-    c = sp_fft.ifft(base)
-    return (c.real ** 2 + c.imag ** 2) * (m / n) ** 2, fs_hz * m / n
+    return _power(sp_fft.ifft(base, overwrite_x=True)) * (m / n) ** 2, fs_hz * m / n
 
 
 def squared_envelope(x, fs_hz, band_hz=None):
