@@ -30,6 +30,7 @@ The low-band reading of (3) stays as the gate that an entry stands out and as th
 """
 
 from dataclasses import dataclass, field
+import functools
 import math
 from typing import NamedTuple
 
@@ -184,19 +185,20 @@ def _parabolic(y, i):
     return float(i)
 
 
-def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12):
+def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12, floor=None):
     """
     Find one impact per pass in a smoothed squared envelope; return sample positions (float).
 
     Peaks at least 0.6 period apart; a peak is kept when it stands above a robust noise level
     and its distance to a neighbour is near a whole number of periods (missing passes allowed).
+    ``floor``: the envelope's median (reuse; computed when None).
     """
     distance = max(1, int(0.6 * period_s * fs_hz))
     peaks, _ = sps.find_peaks(envelope, distance=distance)
     if peaks.size == 0:
         return np.array([])
     heights = envelope[peaks]
-    floor = np.median(envelope)
+    floor = np.median(envelope) if floor is None else floor
     strong = np.sort(heights)[::-1][:max(1, heights.size // 2)]
     threshold = max(4.0 * floor, 0.2 * float(np.median(strong)))
     peaks = peaks[heights > threshold]
@@ -525,13 +527,21 @@ def _kernel_lead(kernel, fraction):
 
 
 def _band_kernel(size, fs_hz, band_hz, taper=0.25):
-    """Return the band kernel's squared envelope (peak 1 at index ``size // 2``)."""
+    """Return the band kernel's squared envelope (peak 1 at index ``size // 2``; read-only)."""
+    return _cached_band_kernel(int(size), float(fs_hz), tuple(float(v) for v in band_hz),
+                               float(taper))
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_band_kernel(size, fs_hz, band_hz, taper):
     kernel = sig.squared_envelope_rfft(np.ones(size // 2 + 1), size, fs_hz, band_hz, taper)
     kernel = np.roll(kernel, size // 2)
     if not kernel[size // 2] > 0.0:
         raise SignalError(f'empty event band {band_hz[0]:.0f}-{band_hz[1]:.0f} Hz at '
                           f'{fs_hz:g} Hz sampling: the events cannot be timed')
-    return kernel / kernel[size // 2]
+    kernel = kernel / kernel[size // 2]
+    kernel.flags.writeable = False  # shared by every caller
+    return kernel
 
 
 def _exit_leakage(power, start, stop, exit_first, n, fs_hz, band_hz):
@@ -878,7 +888,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if timing_band[1] - timing_band[0] < 0.5 * width:
         timing_band = (low_top, 0.5 * fs_hz)
     e_t = _smooth(sig.squared_envelope_rfft(spectrum, n, fs_hz, timing_band, 0.25), smooth_n)
-    impacts = locate_impacts(e_hi, fs_hz, period_s, opt.pass_tolerance)
+    e_hi_median = float(np.median(e_hi))
+    impacts = locate_impacts(e_hi, fs_hz, period_s, opt.pass_tolerance, e_hi_median)
     if impacts.size < opt.min_passes:
         raise SignalError(f'found {impacts.size} impacts (expected about {expected}): '
                           f'need at least {opt.min_passes} passes')
@@ -887,7 +898,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     ratio = np.diff(impacts) / period_n
     periodic = np.abs(ratio - np.round(ratio)) < opt.pass_tolerance * np.maximum(
         np.round(ratio), 1)
-    contrast = float(np.median(e_hi[np.rint(impacts).astype(int)]) / (np.median(e_hi) + 1e-300))
+    contrast = float(np.median(e_hi[np.rint(impacts).astype(int)]) / (e_hi_median + 1e-300))
     if periodic.mean() < 0.6 or contrast < 2.5 * math.log(period_n):
         raise SignalError(f'no clear impact train at the pass period ({100 * periodic.mean():.0f}'
                           f' % periodic intervals, impact contrast {contrast:.1f})')
@@ -1082,4 +1093,4 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                      'ensemble_offsets_s': offsets / fs_hz,
                      'exit_offset_s': exit_shift_n / fs_hz,
                      'impact_snr_db': float(10 * math.log10(np.median(strengths)
-                                                            / (np.median(e_hi) + 1e-300)))})
+                                                            / (e_hi_median + 1e-300)))})
