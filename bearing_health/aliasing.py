@@ -76,7 +76,8 @@ from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import check_signal, hann_window, squared_envelope_rfft
+from bearing_health.signal import (check_signal, hann_window, RING_DOWN_FACTOR,
+                                   squared_envelope_rfft)
 import numba
 import numpy as np
 from scipy import fft as sp_fft
@@ -1185,14 +1186,50 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard
     if stop - start < 8:
         return None
     window = avg[start:stop]
-    # A burst is a rise above everything before it in the window: the ring-down of the exit
-    # only decays, so the ratio to the running minimum is about 1 without a new event.
-    rise = float(np.max(window / np.minimum.accumulate(window + 1e-300)))
+    rise = _burst_rise(window)
     floor = float(np.median(window)) + 1e-300
     # Noise-adaptive threshold: the averaged envelope of noise scatters by its robust relative
     # spread; a burst must stand well clear of it as well as above the fixed ratio.
     spread = 1.4826 * float(np.median(np.abs(window - floor))) / floor
     return rise, max(threshold, 1.0 + 8.0 * spread)
+
+
+def _burst_rise(window):
+    """
+    Return the largest rise of a window's averaged envelope that can be a new event.
+
+    A burst is a rise above everything before it in the window: the ring-down of the exit
+    only decays, so the ratio to the running minimum is about 1 without a new event. Its beats
+    do rise from their dips (two decaying modes: ((a + b) / (a - b))^2, any ratio), but their
+    maxima only decay: a rise that stays under an earlier maximum of the window is no new
+    event (a nu209 0.53 mm spall at 347 rpm had read 22.5 mm, "longer", from a beat 3.6 ms
+    after its exit that rose 7 x from its dip). Nor is one under the window's opening level
+    when that opens in the ring-down (``RING_DOWN_FACTOR`` x above the window's median): it
+    opens on the exit burst's decaying flank, whose first beat would otherwise pass.
+    """
+    peaks = np.zeros(window.size)
+    inner = (window[1:-1] >= window[:-2]) & (window[1:-1] > window[2:])
+    peaks[1:-1] = np.where(inner, window[1:-1], 0.0)
+    if window[0] > RING_DOWN_FACTOR * float(np.median(window)):
+        peaks[0] = window[0]
+    earlier = np.maximum.accumulate(np.concatenate(([0.0], peaks[:-1])))
+    rises = window / np.minimum.accumulate(window + 1e-300)
+    return float(np.max(np.where(window >= earlier, rises, 1.0)))
+
+
+def _orders_disagree(ratios, log_ratios, options):
+    """
+    Whether the linear-prediction orders pair the rest mode with different gap modes.
+
+    ``ratios`` are the orders' frequency ratios: when one reads less shift than the shorter
+    spall's most compressed case and another more than the longer spall predicts, they span
+    both hypotheses, and the ratio depends on which mode the order took for the shifted one
+    (a 6203 7.7 mm spall at 338 rpm read 0.40-0.95 against 0.775 / 0.60, rest 3588 Hz and gap
+    1747 Hz at the median, and was called longer).
+    """
+    log_o = np.log(np.asarray(ratios, dtype=np.float64))
+    lr_s, lr_l = log_ratios
+    return bool(np.any(log_o > options.compression_range[0] * lr_s) and np.any(log_o < lr_l))
 
 
 # --- the decision ---------------------------------------------------------------------------
@@ -1453,6 +1490,11 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         elif lr_m > 0.5 * lr_s and lr_s < -0.02:
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
                          f'predicted shift)')
+            lp_modes = None
+        elif _orders_disagree(all_ratios, (lr_s, lr_l), opt):
+            freq_note = (f'the model orders pair different modes (ratios '
+                         f'{min(all_ratios):.2f}-{max(all_ratios):.2f} span both hypotheses)')
+            evidence['model_orders_disagree'] = True
             lp_modes = None
         elif lr_m < SPURIOUS_FACTOR * lr_l:
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '

@@ -738,7 +738,7 @@ def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):
     return _floor_landing(burst, a, b, level, exit_onset, factor) is not None
 
 
-def _ring_down_end(power, start, stop, hold_n, factor=10.0):
+def _ring_down_end(power, start, stop, hold_n, factor=sig.RING_DOWN_FACTOR):
     """
     Index where the previous pass's exit response has died out of ``power[start:stop]``.
 

@@ -20,6 +20,8 @@ from scipy import fft as sp_fft
 from scipy import signal as sps
 
 MIN_SAMPLES = 256
+# A window that opens this many times above its median power opens in an event's ring-down.
+RING_DOWN_FACTOR = 10.0
 
 
 def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):

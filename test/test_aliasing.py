@@ -3,9 +3,10 @@
 import math
 
 from bearing_health import aliasing as aliasing_module
-from bearing_health.aliasing import (_band_sos, _checked_lp_vote, _combine_readings,
-                                     _exit_climb_s,
-                                     _filtfilt, _low_band, _range_vote, _same_mode,
+from bearing_health.aliasing import (_band_sos, _burst_rise, _checked_lp_vote,
+                                     _combine_readings, _exit_climb_s,
+                                     _filtfilt, _low_band, _orders_disagree, _range_vote,
+                                     _same_mode,
                                      _short_window_cycle_limit,
                                      AliasingDecision, AliasingOptions, decide_aliasing,
                                      MIN_LONG_SHORT_SHIFT, MODE_AGREEMENT, OWN_SHORTER_CYCLES,
@@ -478,3 +479,58 @@ def test_a_burst_against_a_ratio_with_no_more_shift_than_the_shorter_spall_decid
     decision = case.decide()
     assert decision.beyond_one_spacing is None
     assert 'no more shift than the shorter spall' in decision.reason
+
+
+def _beating_ring_down(fs_hz=51200.0, length_s=0.03):
+    """Squared envelope of a decaying two-mode response: beats that dip to near zero."""
+    t = np.arange(int(length_s * fs_hz)) / fs_hz
+    a, b = np.exp(-t / 1.5e-3), 0.8 * np.exp(-t / 1.8e-3)
+    return t, 1e3 * (a * a + b * b + 2.0 * a * b * np.cos(2.0 * math.pi * t / 1.6e-3)) + 1.0
+
+
+def test_the_beats_of_the_exit_ring_down_are_not_a_burst():
+    # A nu209 0.53 mm spall at 347 rpm read 22.5 mm ("longer"): its rest window opened in the
+    # exit's ring-down, whose beats rose 7 x from their dips. The beats' maxima only decay.
+    t, ring = _beating_ring_down()
+    dips = ring / np.minimum.accumulate(ring)
+    assert dips.max() > 5.0  # the old measure: a rise from the running minimum
+    assert _burst_rise(ring) < 1.5
+    # A new event stands above every earlier maximum, and above the ring-down's opening.
+    event = ring + 5e3 * np.exp(-0.5 * ((t - 0.02) / 2e-4) ** 2)
+    assert _burst_rise(event) > 1000.0
+    # A rise out of the noise floor counts, also after a decay from under the ring-down level.
+    floor = np.ones(t.size)
+    floor[t > 0.02] = 4.0
+    assert _burst_rise(floor) == pytest.approx(4.0)
+    floor[:20] = np.linspace(5.0, 1.0, 20)
+    assert _burst_rise(floor) == pytest.approx(4.0)
+
+
+def test_model_orders_that_span_both_hypotheses_pair_different_modes():
+    # A 6203 7.7 mm spall at 338 rpm read "longer": its linear-prediction orders read 0.40 to
+    # 0.95 (rest 3588 Hz, gap 1747 Hz) against predictions of 0.775 / 0.60.
+    opt = AliasingOptions()
+    log_ratios = (math.log(0.775), math.log(0.60))
+    assert _orders_disagree([0.47, 0.946, 0.396, 0.487, 0.563], log_ratios, opt)
+    # Orders that scatter within the longer hypothesis (a 6205 60 deg spall, 1800 rpm).
+    assert not _orders_disagree([0.778, 0.701, 0.697, 0.655, 0.659],
+                                (math.log(0.805), math.log(0.708)), opt)
+
+
+def test_a_ratio_whose_model_orders_span_both_hypotheses_decides_nothing(cases, monkeypatch):
+    # The 60 deg spall is decided "longer" by linear prediction (both readings agree). When
+    # one model order reads no shift and another more than the longer spall, the orders took
+    # different modes for the shifted one: linear prediction then decides nothing.
+    monkeypatch.setattr(aliasing_module, '_rest_burst', lambda *args, **kw: None)
+    case = cases['long']
+    assert case.decide().beyond_one_spacing is True
+    measure = aliasing_module._frequency_ratio
+
+    def spanning(*args, **kw):
+        ratio, f_rest, f_gap, orders, blocks, dampings = measure(*args, **kw)
+        return ratio, f_rest, f_gap, [0.95, ratio, 0.6] + list(orders[2:]), blocks, dampings
+
+    monkeypatch.setattr(aliasing_module, '_frequency_ratio', spanning)
+    decision = case.decide()
+    assert decision.beyond_one_spacing is None
+    assert decision.evidence['model_orders_disagree'] is True
