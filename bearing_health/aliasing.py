@@ -1206,7 +1206,11 @@ def _burst_rise(window):
     after its exit that rose 7 x from its dip). Nor is one under the window's opening level
     when that opens in the ring-down (``RING_DOWN_FACTOR`` x above the window's median): it
     opens on the exit burst's decaying flank, whose first beat would otherwise pass.
+    Conservative: a weaker event after the ring-down has died out is not counted either (a
+    late beat and an element's bounce look alike); that costs decisions, never a wrong one.
     """
+    if window.size == 0:
+        return 1.0
     peaks = np.zeros(window.size)
     inner = (window[1:-1] >= window[:-2]) & (window[1:-1] > window[2:])
     peaks[1:-1] = np.where(inner, window[1:-1], 0.0)
@@ -1217,19 +1221,19 @@ def _burst_rise(window):
     return float(np.max(np.where(window >= earlier, rises, 1.0)))
 
 
-def _orders_disagree(ratios, log_ratios, options):
+def _orders_disagree(log_orders, log_ratios, options):
     """
     Whether the linear-prediction orders pair the rest mode with different gap modes.
 
-    ``ratios`` are the orders' frequency ratios: when one reads less shift than the shorter
+    ``log_orders`` are the orders' log frequency ratios: when one reads less shift than the shorter
     spall's most compressed case and another more than the longer spall predicts, they span
     both hypotheses, and the ratio depends on which mode the order took for the shifted one
     (a 6203 7.7 mm spall at 338 rpm read 0.40-0.95 against 0.775 / 0.60, rest 3588 Hz and gap
     1747 Hz at the median, and was called longer).
     """
-    log_o = np.log(np.asarray(ratios, dtype=np.float64))
     lr_s, lr_l = log_ratios
-    return bool(np.any(log_o > options.compression_range[0] * lr_s) and np.any(log_o < lr_l))
+    return bool(np.any(log_orders > options.compression_range[0] * lr_s)
+                and np.any(log_orders < lr_l))
 
 
 # --- the decision ---------------------------------------------------------------------------
@@ -1462,6 +1466,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         else:
             block_sd = 0.2
         log_o = np.log(all_ratios)
+        evidence['model_orders_disagree'] = float(_orders_disagree(log_o, (lr_s, lr_l), opt))
         order_sd = 1.4826 * float(median(np.abs(log_o - median(log_o))))
         meas_sd = max(order_sd,
                       block_sd / math.sqrt(max(len(blocks), 1)), opt.ratio_sd_floor)
@@ -1491,10 +1496,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             freq_note = (f'no stiffness modulation seen (ratio {ratio:.3f}: under half the '
                          f'predicted shift)')
             lp_modes = None
-        elif _orders_disagree(all_ratios, (lr_s, lr_l), opt):
+        elif evidence['model_orders_disagree']:
             freq_note = (f'the model orders pair different modes (ratios '
                          f'{min(all_ratios):.2f}-{max(all_ratios):.2f} span both hypotheses)')
-            evidence['model_orders_disagree'] = True
             lp_modes = None
         elif lr_m < SPURIOUS_FACTOR * lr_l:
             freq_note = (f'ratio {ratio:.3f} far below both predictions (a spall over two '

@@ -101,12 +101,15 @@ def _nanmedian_rows(values):
     As ``numpy.nanmedian(values, axis=1)`` (the mean of the two middle values of an even
     count), from one sort: NaN sorts last, so a row's valid values lead it.
     """
+    if values.shape[1] == 0:
+        return np.full(values.shape[0], np.nan)
     ordered = np.sort(values, axis=1)
     count = values.shape[1] - np.count_nonzero(np.isnan(values), axis=1)
     rows = np.arange(values.shape[0])
     low = ordered[rows, np.maximum(count - 1, 0) // 2]
     high = ordered[rows, count // 2]
-    return np.where(count > 0, (low + high) / 2.0, np.nan)
+    with np.errstate(invalid='ignore'):  # -inf + inf in a row: NaN, as numpy.nanmedian
+        return np.where(count > 0, (low + high) / 2.0, np.nan)
 
 
 def relative_db(freqs_hz, amplitude, bearing, shaft_hz):

@@ -185,7 +185,7 @@ def fast_kurtogram(x, fs_hz, max_level=6, min_hz=0.0, max_hz=None, spectrum=None
     if spectrum is None:
         spectrum = sp_fft.rfft(x - x.mean())
     else:
-        spectrum = np.asarray(spectrum).copy()
+        spectrum = np.array(spectrum, dtype=np.complex128)  # a copy: its DC bin is zeroed
         spectrum[0] = 0.0
     nyq = 0.5 * fs_hz
     max_hz = nyq if max_hz is None else min(max_hz, nyq)
@@ -223,26 +223,35 @@ def _power(c):
     Return ``|c|^2`` of a complex array as the sum of squares, squaring ``c`` in place.
 
     For temporaries (inverse FFTs): one pass over contiguous memory, no square root (np.abs).
+    Other than contiguous complex128: ``c.real ** 2 + c.imag ** 2``, ``c`` untouched.
     """
+    if c.dtype != np.complex128 or not c.flags.c_contiguous or not c.flags.writeable:
+        return c.real ** 2 + c.imag ** 2
     v = c.view(np.float64)
     np.multiply(v, v, out=v)
     return v[..., 0::2] + v[..., 1::2]
 
 
-@functools.lru_cache(maxsize=8)
-def _bin_freqs(size, n, fs_hz):
-    """Return the frequencies (hertz) of ``size`` rfft bins (cached, read-only)."""
-    freqs = np.arange(size) * (fs_hz / n)
-    freqs.flags.writeable = False
-    return freqs
+def _bins_up_to(size, bin_hz, f_hz):
+    """Count of the bins k * ``bin_hz`` (k < ``size``) at or below ``f_hz``."""
+    if f_hz < 0.0:
+        return 0
+    if not f_hz < math.inf:  # NaN and +inf sort last
+        return size
+    k = min(int(f_hz // bin_hz) + 1, size)
+    # Exact as numpy.searchsorted(arange(size) * bin_hz, f_hz, 'right'): the same products.
+    while k < size and k * bin_hz <= f_hz:
+        k += 1
+    while k > 0 and (k - 1) * bin_hz > f_hz:
+        k -= 1
+    return k
 
 
 def _band_bins(size, n, fs_hz, band_hz):
     """Return the rfft bins ``[lo, hi)`` of a band (None: all positive frequencies)."""
-    freqs = _bin_freqs(size, n, fs_hz)
     lo, hi = (0.0, 0.5 * fs_hz) if band_hz is None else band_hz
-    return (int(np.searchsorted(freqs, max(lo, 0.0), side='right')),
-            int(np.searchsorted(freqs, hi, side='right')))
+    bin_hz = fs_hz / n
+    return _bins_up_to(size, bin_hz, max(lo, 0.0)), _bins_up_to(size, bin_hz, hi)
 
 
 def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):

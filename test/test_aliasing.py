@@ -511,9 +511,9 @@ def test_model_orders_that_span_both_hypotheses_pair_different_modes():
     # 0.95 (rest 3588 Hz, gap 1747 Hz) against predictions of 0.775 / 0.60.
     opt = AliasingOptions()
     log_ratios = (math.log(0.775), math.log(0.60))
-    assert _orders_disagree([0.47, 0.946, 0.396, 0.487, 0.563], log_ratios, opt)
+    assert _orders_disagree(np.log([0.47, 0.946, 0.396, 0.487, 0.563]), log_ratios, opt)
     # Orders that scatter within the longer hypothesis (a 6205 60 deg spall, 1800 rpm).
-    assert not _orders_disagree([0.778, 0.701, 0.697, 0.655, 0.659],
+    assert not _orders_disagree(np.log([0.778, 0.701, 0.697, 0.655, 0.659]),
                                 (math.log(0.805), math.log(0.708)), opt)
 
 
@@ -533,4 +533,4 @@ def test_a_ratio_whose_model_orders_span_both_hypotheses_decides_nothing(cases, 
     monkeypatch.setattr(aliasing_module, '_frequency_ratio', spanning)
     decision = case.decide()
     assert decision.beyond_one_spacing is None
-    assert decision.evidence['model_orders_disagree'] is True
+    assert decision.evidence['model_orders_disagree'] == 1.0

@@ -93,3 +93,17 @@ def test_comb_fundamental_is_the_comb_not_a_sub_or_superharmonic():
     noise = np.random.default_rng(5).rayleigh(1.0, 8000)
     _, noise_score = det.strongest_comb(np.arange(noise.size) * df, noise, 10.0, 300.0)
     assert noise_score < 10.0
+
+
+def test_row_medians_ignore_nan_as_numpy():
+    rng = np.random.default_rng(5)
+    for rows, cols in ((4, 7), (3, 8), (2, 1), (5, 0)):
+        values = rng.normal(size=(rows, cols))
+        values[rng.random((rows, cols)) < 0.3] = np.nan
+        if cols:
+            values[0] = np.nan  # an all-NaN row: NaN
+            expected = np.array([np.nan] + [np.median(r[~np.isnan(r)]) if np.any(~np.isnan(r))
+                                            else np.nan for r in values[1:]])
+        else:
+            expected = np.full(rows, np.nan)
+        assert np.array_equal(det._nanmedian_rows(values), expected, equal_nan=True)

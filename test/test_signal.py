@@ -98,3 +98,31 @@ def test_angular_resample_makes_a_chirp_periodic_in_angle():
     angles, y = sig.angular_resample(x, phase, 64)
     spectrum = np.abs(np.fft.rfft(y[:64 * 20]))
     assert np.argmax(spectrum) == 3 * 20
+
+
+def test_band_bins_count_as_a_search_of_the_bin_frequencies():
+    # The band edges count bins without an array of their frequencies: the same products,
+    # so the same bins as numpy's search, on and off the bin frequencies.
+    rng = np.random.default_rng(3)
+    for n, fs_hz in ((51200, 51200.0), (48000, 48000.0), (12345, 25600.0), (7, 1000.0)):
+        size = n // 2 + 1
+        freqs = np.arange(size) * (fs_hz / n)
+        edges = list(rng.uniform(-5.0, fs_hz, 200)) + list(freqs[rng.integers(0, size, 50)])
+        edges += [0.0, 0.5 * fs_hz, fs_hz / 8.0, math.nan, math.inf, -math.inf]
+        for f_hz in edges:
+            found = np.searchsorted(freqs, f_hz, side='right')
+            assert sig._bins_up_to(size, fs_hz / n, f_hz) == found
+
+
+def test_squared_envelope_of_any_complex_precision():
+    # The in-place sum of squares is for contiguous complex128 temporaries; others as |c|^2.
+    c = sp_fft.ifft(np.arange(1, 513, dtype=np.complex64).reshape(2, 256), axis=1)
+    assert np.allclose(sig._power(c.copy()), np.abs(c) ** 2)
+    strided = (np.arange(8) * (1.0 + 1.0j))[::2]  # a view: left as it is
+    expected = np.abs(strided) ** 2
+    assert np.allclose(sig._power(strided), expected)
+    assert np.allclose(np.abs(strided) ** 2, expected)
+    spectrum = sp_fft.rfft(np.random.default_rng(0).standard_normal(4096).astype(np.float32))
+    single = sig.fast_kurtogram(np.zeros(4096), 1000.0, spectrum=spectrum)
+    double = sig.fast_kurtogram(np.zeros(4096), 1000.0, spectrum=spectrum.astype(np.complex128))
+    assert single.best_kurtosis == pytest.approx(double.best_kurtosis)
