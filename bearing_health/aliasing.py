@@ -1207,7 +1207,7 @@ def _burst_rise(window):
     when that opens in the ring-down (``RING_DOWN_FACTOR`` x above the window's median): it
     opens on the exit burst's decaying flank, whose first beat would otherwise pass.
     Conservative: a weaker event after the ring-down has died out is not counted either (a
-    late beat and an element's bounce look alike); that costs decisions, never a wrong one.
+    late beat and an element's bounce look alike); only evidence for "longer" is lost.
     """
     if window.size == 0:
         return 1.0
