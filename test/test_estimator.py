@@ -47,6 +47,16 @@ def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
     assert res.element_spacing_deg == pytest.approx(40.0)
 
 
+def test_single_precision_samples_give_the_same_estimate(spall):
+    # ROS messages and WAV files carry float32 samples: the same size, level and message.
+    single = Recording(signal=spall.signal.astype(np.float32), fs_hz=FS, shaft_hz=SHAFT_HZ,
+                       load_n=2000.0, bearing=spall.bearing)
+    a, b = estimate_recording(spall), estimate_recording(single)
+    assert b.defect_size_mm == pytest.approx(a.defect_size_mm, rel=1e-3)
+    assert (b.level, b.fault_type, b.beyond_one_spacing) == (a.level, a.fault_type,
+                                                             a.beyond_one_spacing)
+
+
 def test_arguments_override_metadata(spall):
     light = estimate_recording(spall, load_n=500.0)
     heavy = estimate_recording(spall, load_n=5000.0)
