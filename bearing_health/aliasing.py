@@ -1225,9 +1225,9 @@ def _orders_disagree(log_orders, log_ratios, options):
     """
     Whether the linear-prediction orders pair the rest mode with different gap modes.
 
-    ``log_orders`` are the orders' log frequency ratios: when one reads less shift than the shorter
-    spall's most compressed case and another more than the longer spall predicts, they span
-    both hypotheses, and the ratio depends on which mode the order took for the shifted one
+    ``log_orders`` are the orders' log frequency ratios: when one reads less shift than the
+    shorter spall's most compressed case and another more than the longer spall predicts, they
+    span both hypotheses, and the ratio depends on which mode the order took for the shifted one
     (a 6203 7.7 mm spall at 338 rpm read 0.40-0.95 against 0.775 / 0.60, rest 3588 Hz and gap
     1747 Hz at the median, and was called longer).
     """
@@ -1240,26 +1240,18 @@ def _orders_disagree(log_orders, log_ratios, options):
 
 def _exit_climb_s(bearing, shaft_hz, load_n, gap_angle_rad, options, deflections=None):
     """
-    Time (s) from the element's first exit-corner touch to its re-stress (A3 Delta(h)).
+    Return the exiting element's climb time (s) over the exit corner (sizing.exit_climb_s).
 
-    It strikes the corner Delta(h) before the edge, h its drop then (the path model of
-    :func:`bearing_health.sizing.path_correction`, floored at ``defect_depth_m``), and the cage
-    carries it up the corner at the cage speed until it is pinched against the inner ring
-    again, at the ring's extra drop plus the Hertz approach: its rebounds fill that time after
-    the exit marker. At 300 rpm a 1 mm drop takes several ms, which the rest window of a
-    short spall would otherwise take for an event with nothing in the spall. ``deflections``:
+    At 300 rpm a 1 mm drop takes several ms, which the rest window of a short spall would
+    otherwise take for an event with nothing in the spall. ``deflections``:
     :func:`bearing_health.sizing.operating_deflections` at the load and the spall position
     (reuse; computed when None).
     """
     if deflections is None:
         deflections = sizing.operating_deflections(bearing, load_n,
                                                    options.defect_centre_angle_rad)
-    strike = sizing.path_correction(bearing, gap_angle_rad, shaft_hz, deflections, 'onset',
-                                    options.defect_depth_m, options.defect_centre_angle_rad)
-    loaded = deflections.inner_ring_extra_drop_m + deflections.approach_m
-    climb = (sizing.corner_angle_rad(bearing, strike.drop_at_strike_m)
-             - sizing.corner_angle_rad(bearing, loaded))
-    return max(climb, 0.0) / cage_speed_rad_s(bearing, shaft_hz)
+    return sizing.exit_climb_s(bearing, gap_angle_rad, shaft_hz, deflections,
+                               options.defect_depth_m, options.defect_centre_angle_rad)
 
 
 def _normal_cdf(z):

@@ -461,7 +461,7 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
     tells :func:`_exit_onset` to read the first impulse after it (None: no release there).
     """
     parts = burst.parts
-    tolerance = max(2.0, 0.2 * release_n)
+    tolerance = _release_tolerance_n(release_n)
     release = entry_i + release_n
     if abs(exit_i - release) > tolerance:
         return k, None
@@ -469,6 +469,11 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
         return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
                                        burst.kernel), None
     return k, release + tolerance
+
+
+def _release_tolerance_n(release_n):
+    """Return the samples by which a reading may miss the modelled release and still be it."""
+    return max(2.0, 0.2 * release_n)
 
 
 def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
@@ -482,9 +487,9 @@ def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
     ``factor`` x above what the exit burst (from ``spread_from``, default ``hi``, to its peak)
     spreads ahead of itself through the zero-phase band kernel (:func:`_above_spread`): any
     impact of its own before the exit (:func:`_impact_at` asks the same). None when there is
-    none. In a
-    deep spall at light load it can be the exit corner's first touch, when the re-stress comes
-    later than the exit burst bridges: the depth read there is then a lower bound.
+    none. In a deep spall at light load it can be the exit corner's first touch, when the
+    re-stress comes later than the exit burst bridges: the depth read there is then a lower
+    bound.
     """
     energy = burst.energy
     i = max(int(math.ceil(lo)), 1)
@@ -724,9 +729,9 @@ def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):
     The de-stress is a smooth load drop over about a pivot, with its response below the
     timing band (physics.md B; the caller asks for a pivot of at least 3 samples: at 25.6 kHz
     a one-sample pivot is a step, 2.2 x the level there, where a 3-sample one at 51.2 kHz
-    gave 0.35 x); an arrival above ``level``
-    there, from a pivot before the reading (not before the window's ``start``) to half a pivot
-    after it (the release comes later), that is no spread of the exit burst
+    gave 0.35 x); an arrival above ``level`` there, from a pivot before the reading (not
+    before the window's ``start``) to half a pivot after it (the release comes later), that
+    is no spread of the exit burst
     (:func:`_above_spread`, from ``exit_onset`` to its peak) is an impact: at light load and
     low speed a first exit touch, two milliseconds before the exit burst, was read as the
     entry of an 11 mm spall.
@@ -1015,8 +1020,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
         # A landing: after the release (and its transient), clear of the exit burst's onset.
-        tolerance = max(2.0, 0.2 * opt.release_s * fs_hz)
-        landing_i = _floor_landing(burst, entry_i + opt.release_s * fs_hz + tolerance,
+        release_n = opt.release_s * fs_hz
+        landing_i = _floor_landing(burst, entry_i + release_n + _release_tolerance_n(release_n),
                                    exit_i - quiet_n, level_hi)
     exit_shift_n = float(offsets[0]) + exit_i
     ensemble_gap_n = exit_i - entry_i

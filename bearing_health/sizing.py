@@ -252,14 +252,13 @@ def path_correction(bearing, gap_angle_rad, shaft_hz, deflections, entry_marker=
     gap_angle = gap_angle_rad + extra_spacings * bearing.element_spacing_rad
     t_rel = _full_release(bearing, omega_c, deflections, *ring)[0]
     phi_marker = omega_c * t_rel if entry_marker == 'completion' else 0.0
-    h, speed, tau = _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad,
-                          (gap_angle + phi_marker) / omega_c)
+    t_strike = (gap_angle + phi_marker) / omega_c  # from the de-stress onset
+    h, speed, tau = _drop(bearing, omega_c, deflections, ring, defect_centre_angle_rad, t_strike)
     v = omega_c * 0.5 * bearing.pitch_diameter_m
     if depth_m is not None and h > depth_m:  # landed on the floor before the strike
         t_land, landing_speed = _landing(bearing, omega_c, deflections, ring,
                                          defect_centre_angle_rad, depth_m)
-        shortfall, spread = landed_shortfall_rad(bearing, depth_m,
-                                                 (gap_angle + phi_marker) / omega_c - t_land,
+        shortfall, spread = landed_shortfall_rad(bearing, depth_m, t_strike - t_land,
                                                  landing_speed)
         return PathCorrection(phi_marker, shortfall, v * tau, corner_offset_m(bearing, shortfall),
                               0.0, spread)
@@ -330,6 +329,24 @@ def hertz_impact_time_s(mass_kg, constant, exponent, approach_speed_m_s):
     delta_m = (p * mass_kg * approach_speed_m_s ** 2 / (2.0 * constant)) ** (1.0 / p)
     shape = math.gamma(1.0 / p + 1.0) * math.sqrt(math.pi) / math.gamma(1.0 / p + 0.5)
     return 2.0 * delta_m / approach_speed_m_s * shape
+
+
+def exit_climb_s(bearing, gap_angle_rad, shaft_hz, deflections, depth_m=None,
+                 defect_centre_angle_rad=0.0):
+    """
+    Time (s) from the element's first exit-corner touch to its re-stress (A3 Delta(h)).
+
+    It strikes the corner Delta(h) before the edge, h its drop then (:func:`path_correction`
+    from the de-stress onset, floored at ``depth_m``), and the cage carries it up the corner
+    at the cage speed until it is pinched against the inner ring again, at the ring's extra
+    drop plus the Hertz approach: its rebounds fill that time after the exit marker (several
+    ms at 300 rpm for a 1 mm drop).
+    """
+    strike = path_correction(bearing, gap_angle_rad, shaft_hz, deflections, 'onset', depth_m,
+                             defect_centre_angle_rad)
+    loaded = deflections.inner_ring_extra_drop_m + deflections.approach_m
+    climb = corner_angle_rad(bearing, strike.drop_at_strike_m) - corner_angle_rad(bearing, loaded)
+    return max(climb, 0.0) / cage_speed_rad_s(bearing, shaft_hz)
 
 
 def exit_burst_delay_s(bearing, gap_s, shaft_hz, deflections, entry_marker='onset',
