@@ -7,6 +7,12 @@ with +-FTF sidebands (Randall & Antoni 2011, MSSP 25, section 3). Each family is
 mean height (dB) of its lines above the local median background, searching a common scale of
 the kinematic frequencies within +-``speed_tolerance`` (speed error and slip), and the best
 family above a threshold is the decision.
+
+Shaft-synchronous combs (rub, looseness, an impact once or twice a turn) put lines at every
+shaft order k f_s, or half order k f_s / 2, while bearing fault frequencies are not shaft
+orders (Randall & Antoni 2011, section 3: they carry slip and kinematic ratios). When such a
+comb stands out over the orders (:func:`synchronous_combs`), a family's lines that fall on
+its lines are no evidence for the family and are left out of its score.
 """
 
 from dataclasses import dataclass, field
@@ -22,6 +28,19 @@ NONE = 'none'
 FAULT_TYPES = (OUTER_RACE, INNER_RACE, BALL, NONE)
 
 DETECTION_THRESHOLD_DB = 6.0
+# A shaft-synchronous comb is present when the median of its line heights over the orders up
+# to the highest fault line is this far (dB) above the background: noise alone gives ~3.6 dB
+# (median of the largest of 3 Rayleigh bins over their median), with a spread of the median
+# over ~20 orders well under 1 dB.
+SYNCHRONOUS_PRESENT_DB = 6.0
+# A present comb's line occupies the bins around it down to this height (dB) on each skirt.
+SYNCHRONOUS_SKIRT_DB = 6.0
+# A line on a comb's line counts for a fault family only this far (dB) above the comb's local
+# height (twice its amplitude): the comb alone does not make it.
+SYNCHRONOUS_EXCESS_DB = 6.0
+# A comb is only masked when its spacing spans this many line windows (else masking would
+# leave nothing to score: a record too short to separate the orders).
+MIN_SYNCHRONOUS_SPACING_WINDOWS = 2
 
 
 @dataclass(frozen=True)
@@ -54,6 +73,9 @@ class Detection:
         Located / kinematic frequency ratio (1 +- speed error and slip).
     scores : dict
         ``fault_type -> FamilyScore`` for every family.
+    synchronous : tuple
+        ``(spacing_hz, median_db)`` of each shaft-synchronous comb found present (its lines
+        were left out of the families' scores; :func:`synchronous_combs`).
 
     """
 
@@ -62,6 +84,7 @@ class Detection:
     fundamental_hz: float
     scale: float
     scores: dict = field(default_factory=dict)
+    synchronous: tuple = ()
 
     def to_dict(self):
         """Plain dict (JSON friendly)."""
@@ -69,6 +92,7 @@ class Detection:
             'fault_type': self.fault_type, 'confidence': self.confidence,
             'fundamental_hz': self.fundamental_hz, 'scale': self.scale,
             'family_scores_db': {k: v.score_db for k, v in self.scores.items()},
+            'synchronous_combs': [{'spacing_hz': f, 'median_db': h} for f, h in self.synchronous],
         }
 
 
@@ -121,20 +145,97 @@ def relative_db(freqs_hz, amplitude, bearing, shaft_hz):
     return 20.0 * np.log10((amp + 1e-30) / background)
 
 
+def synchronous_levels(freqs, rel_db, spacings_hz, top_hz, reach_fraction=0.25, neighbours=2):
+    """
+    Return, per bin, the height (dB) a present synchronous comb has there (-inf: none).
+
+    Each line k x spacing up to ``top_hz`` is followed from its peak (within a bin of the
+    order) down its skirts while they stand over :data:`SYNCHRONOUS_SKIRT_DB`, at most
+    ``reach_fraction`` of the spacing each way (a speed that wanders widens the high orders).
+    Its bins get the comb's local height: the median of the ``neighbours`` lines either side
+    (not its own, which a fault line on it would raise).
+    """
+    df = freqs[1] - freqs[0]
+    levels = np.full(rel_db.size, -np.inf)
+    for spacing in spacings_hz:
+        reach = max(1, int(reach_fraction * spacing / df))
+        centres = np.rint(np.arange(spacing, top_hz + 0.5 * spacing, spacing) / df).astype(int)
+        centres = centres[(centres >= 2) & (centres + 2 < rel_db.size)]
+        peaks = centres - 1 + np.array([int(np.argmax(rel_db[c - 1:c + 2])) for c in centres],
+                                       dtype=int)
+        heights = rel_db[peaks]
+        for k, c in enumerate(peaks):
+            around = np.r_[heights[max(0, k - neighbours):k], heights[k + 1:k + 1 + neighbours]]
+            if around.size == 0:
+                continue
+            lo, hi = c, c
+            while lo > max(1, c - reach) and rel_db[lo - 1] > SYNCHRONOUS_SKIRT_DB:
+                lo -= 1
+            while hi < min(rel_db.size - 1, c + reach) and rel_db[hi + 1] > SYNCHRONOUS_SKIRT_DB:
+                hi += 1
+            np.maximum(levels[lo:hi + 1], float(np.median(around)), out=levels[lo:hi + 1])
+    return levels
+
+
+def _comb_explains(levels, freqs, lines_hz, heights_db, half_width_bins):
+    """
+    Return whether a synchronous comb explains each line (boolean array).
+
+    It does where the line's window lies on the comb's line and the line stands less than
+    :data:`SYNCHRONOUS_EXCESS_DB` above the comb's local height there.
+    """
+    bins = np.rint(np.asarray(lines_hz) / (freqs[1] - freqs[0])).astype(int)
+    level = np.full(bins.shape, -np.inf)
+    for j in range(-half_width_bins, half_width_bins + 1):
+        np.maximum(level, levels[np.clip(bins + j, 0, levels.size - 1)], out=level)
+    with np.errstate(invalid='ignore'):
+        return np.isfinite(level) & ~(heights_db > level + SYNCHRONOUS_EXCESS_DB)
+
+
+def synchronous_combs(freqs, rel_db, shaft_hz, top_hz, family_bands_hz=(), half_width_bins=1):
+    """
+    Return ``(spacing_hz, median_db)`` of the shaft-synchronous combs, present or not.
+
+    The comb at the shaft orders k f_s and the one at the odd half orders (k + 1/2) f_s (a
+    turn-and-a-half periodicity: half-order looseness or rub, whose lines then also fill the
+    whole orders), up to ``top_hz``: the median of their line heights, each measured as
+    :func:`score_family` measures a line. Orders inside ``family_bands_hz`` (``(low, high)``
+    pairs: where a fault family's lines and sidebands may lie) are not counted: a fault whose
+    lines sit near shaft orders is no synchronous comb.
+    """
+    bands = np.asarray(family_bands_hz, dtype=np.float64).reshape(-1, 2)
+    out = []
+    for spacing, first in ((shaft_hz, 1.0), (0.5 * shaft_hz, 0.5)):
+        lines = np.arange(first, top_hz / shaft_hz + 1e-9, 1.0) * shaft_hz
+        inside = np.any((lines[:, None] >= bands[None, :, 0])
+                        & (lines[:, None] <= bands[None, :, 1]), axis=1)
+        heights = _peaks_db(rel_db, freqs, lines[~inside], half_width_bins)
+        heights = heights[np.isfinite(heights)]
+        out.append((float(spacing), float(np.median(heights)) if heights.size else -np.inf))
+    return tuple(out)
+
+
 def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, tolerance,
-                 half_width_bins=1):
+                 half_width_bins=1, comb_levels=None):
     """
     Score one family: search the scale in ``1 +- tolerance`` maximising the mean line height.
 
     ``rel_db`` is the envelope spectrum in dB above its local background; ``sideband_hz`` (or
-    0) adds the +-sideband heights, reported separately.
+    0) adds the +-sideband heights, reported separately. Lines (and sidebands) that a present
+    shaft-synchronous comb explains (``comb_levels``, :func:`synchronous_levels`) are left
+    out; a scale that keeps fewer than half of its lines is not scored.
     """
     df = freqs[1] - freqs[0]
     n_steps = max(3, int(2 * tolerance * base_hz * n_harmonics / (0.5 * df)) + 1)
     scales = np.linspace(1 - tolerance, 1 + tolerance, n_steps)
+    lines_hz = np.outer(scales, base_hz * np.arange(1, n_harmonics + 1))
     # Vectorised over scales and harmonics (NaN where the window leaves the spectrum).
-    peak = _peaks_db(rel_db, freqs, np.outer(scales, base_hz * np.arange(1, n_harmonics + 1)),
-                     half_width_bins)
+    peak = _peaks_db(rel_db, freqs, lines_hz, half_width_bins)
+    if comb_levels is not None:
+        on_comb = _comb_explains(comb_levels, freqs, lines_hz, peak, half_width_bins)
+        peak = np.where(on_comb, np.nan, peak)
+        kept = np.sum(~on_comb, axis=1)
+        peak[2 * kept < n_harmonics] = np.nan
     valid = np.isfinite(peak)
     counts = valid.sum(axis=1)
     if not np.any(counts):
@@ -150,6 +251,9 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
         lines = (np.arange(1, n_harmonics + 1)[:, None] * (base_hz * scale)
                  + np.array([-sideband_hz, sideband_hz])[None, :] * scale).ravel()
         sb = _peaks_db(rel_db, freqs, lines, half_width_bins)
+        if comb_levels is not None:
+            sb = np.where(_comb_explains(comb_levels, freqs, lines, sb, half_width_bins),
+                          np.nan, sb)
         sidebands = tuple(float(h) for h in sb[np.isfinite(sb)])
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 
@@ -174,10 +278,27 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
         BALL: (2.0 * ff.bsf_hz, ff.ftf_hz),
     }
     max_hz = freqs[-1]
+    counts = {name: int(max(1, min(n_harmonics, (max_hz - side) // base)))
+              for name, (base, side) in families.items()}
+    top_hz = min(max_hz, max(counts[name] * base * (1 + speed_tolerance) + side
+                             for name, (base, side) in families.items()))
+    window_hz = 3.0 * (freqs[1] - freqs[0])  # a line's window (score_family's, 3 bins)
+    bands = []
+    for name, (base, side) in families.items():
+        for h in range(1, counts[name] + 1):
+            for offset in ((0.0, -side, side) if side else (0.0,)):
+                bands.append(((h * base + offset) * (1 - speed_tolerance) - window_hz,
+                              (h * base + offset) * (1 + speed_tolerance) + window_hz))
+    combs = synchronous_combs(freqs, rel_db, ff.shaft_hz, top_hz, bands)
+    present = tuple((f, h) for f, h in combs if h >= SYNCHRONOUS_PRESENT_DB
+                    and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
+    levels = None
+    if present:
+        levels = synchronous_levels(freqs, rel_db, [f for f, _ in present], top_hz)
     scores = {}
     for name, (base, side) in families.items():
-        n = int(max(1, min(n_harmonics, (max_hz - side) // base)))
-        scores[name] = score_family(freqs, rel_db, name, base, side, n, speed_tolerance)
+        scores[name] = score_family(freqs, rel_db, name, base, side, counts[name],
+                                    speed_tolerance, comb_levels=levels)
     # An inner-race comb is load-zone modulated: its sidebands back it (F7); credit them a bit.
     ir = scores[INNER_RACE]
     if ir.sidebands_db:
@@ -188,12 +309,12 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     best, runner = ranked[0], ranked[1]
     if not np.isfinite(best.score_db) or best.score_db < threshold_db:
         conf = float(np.clip(1.0 - max(best.score_db, 0.0) / threshold_db, 0.0, 1.0))
-        return Detection(NONE, conf, float('nan'), 1.0, scores)
+        return Detection(NONE, conf, float('nan'), 1.0, scores, present)
     # Confidence: margin above the threshold and above the runner-up, each mapped to 0..1.
     above = 1.0 - np.exp(-(best.score_db - threshold_db) / 6.0)
     margin = 1.0 - np.exp(-max(best.score_db - runner.score_db, 0.0) / 4.0)
     confidence = float(np.clip(0.5 + 0.5 * above, 0, 1) * np.clip(0.4 + 0.6 * margin, 0, 1))
-    return Detection(best.fault_type, confidence, best.frequency_hz, best.scale, scores)
+    return Detection(best.fault_type, confidence, best.frequency_hz, best.scale, scores, present)
 
 
 def sideband_heights_db(freqs_hz, rel_db, line_hz, spacings_hz, n_harmonics,

@@ -37,6 +37,9 @@ METHOD_RELATIVE_UNCERTAINTY = 0.045
 # simulator's truth over the 1-4 mm grid at 15 dB, BENCHMARKS.md): the exit burst stands out
 # of the noise 1-4 samples after the first corner contact, the coherent de-stress onset is
 # read 0-3 samples late.
+# How much more than the detection threshold (dB) a comb found only off the given speed must
+# stand out to warn of a wrong speed: the wider search has ~3 x the chances of a false line.
+OFF_SPEED_MARGIN_DB = 6.0
 EXIT_ONSET_SAMPLES = 2.5
 ENTRY_ONSET_SAMPLES = 1.5
 
@@ -61,6 +64,9 @@ class EstimatorOptions:
     ``decide_aliasing``: run the one-spacing decision (:mod:`bearing_health.aliasing`).
     ``exit_delay``: take the Hertzian impact time of the first corner touch off the gap for
     the corrected size (:func:`bearing_health.sizing.exit_burst_delay_s`).
+    ``off_speed_tolerance``: when nothing stands out within ``speed_tolerance``, the fault
+    lines are searched again this far off, and a clear comb there warns that the given speed
+    looks wrong (:func:`_off_speed`; 0: no second search).
     """
 
     speed_tolerance: float = 0.015
@@ -79,6 +85,7 @@ class EstimatorOptions:
     max_ar_order: int = 40
     decide_aliasing: bool = True
     exit_delay: bool = True
+    off_speed_tolerance: float = 0.05
 
 
 @dataclass
@@ -201,11 +208,15 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         notes.append(f'first {opt.max_analysis_s:g} s of {x.size / fs:.3g} s analysed '
                      f'(max_analysis_s)')
         x = x[:max_n]
-    if shaft_hz is None:
+    from_recording = shaft_hz is None
+    if from_recording:
         shaft_hz = recording.shaft_hz
     if shaft_hz is not None:
         shaft_hz = float(shaft_hz)
         if not (shaft_hz > 0 and math.isfinite(shaft_hz)):
+            if from_recording:  # the file's content, not an argument: a result says so
+                raise SignalError(f"the recording's shaft speed is {shaft_hz!r} Hz: it must "
+                                  'be a positive number (give the speed, --rpm)')
             raise ParameterError('shaft_hz', shaft_hz, 'must be a positive number')
         ff = fault_frequencies(bearing, shaft_hz)
         result.shaft_hz = shaft_hz
@@ -246,11 +257,26 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                     'family_scores_db': {k: v.score_db for k, v in decision.scores.items()},
                     'load_n': None, 'defect_size_mm_corrected_short': None,
                     'spectrum_band_hz': [0.0, 0.5 * fs] if band is None else list(band)}
+    if decision.synchronous:
+        result.extra['synchronous_combs'] = decision.to_dict()['synchronous_combs']
+        combs = ', '.join(f'every {"half" if spacing < 0.75 * shaft_hz else "shaft"} order '
+                          f'{height:.0f} dB' for spacing, height in decision.synchronous)
+        notes.append(f'shaft-synchronous envelope lines stand out ({combs}; a rub, looseness '
+                     'or misalignment?): fault lines they explain are not counted')
     # A wrong given speed can put an inner-race (or ball) line on BPFO: its sidebands say so.
     wrong_speed = det.check_speed(freqs, amp, bearing, shaft_hz, decision, opt.speed_tolerance,
                                   rel_db=rel_db)
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
+    if decision.fault_type == det.NONE and opt.off_speed_tolerance > opt.speed_tolerance:
+        off = max((det.detect_fault(spectra[0], spectra[1], bearing, shaft_hz,
+                                    opt.off_speed_tolerance,
+                                    threshold_db=opt.detection_threshold_db
+                                    + OFF_SPEED_MARGIN_DB, rel_db=spectra[2])
+                   for _, _, spectra in decisions), key=lambda d: max(
+            s.score_db for s in d.scores.values()))
+        if off.fault_type != det.NONE:
+            return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -447,6 +473,35 @@ def _wrong_speed(check, notes, result):
                  f'over the background; {check.given_db:.0f} dB at the given shaft rate): '
                  f'{family} fault at {fit_rpm:.0f} rpm fits it; check the given speed (--rpm / '
                  f'shaft_hz); no fault type or size given')
+    result.message = '; '.join(notes)
+    return result
+
+
+def _off_speed(found, shaft_hz, tolerance, notes, result):
+    """
+    Warn of a clear fault comb found only beyond the speed tolerance: the speed looks wrong.
+
+    Nothing stands out within +-``tolerance`` of the kinematic lines at the given speed, but
+    one family does, by :data:`OFF_SPEED_MARGIN_DB` more than the detection threshold, in the
+    wider search (a nameplate speed under a load that slows the machine, or a large slip):
+    silence would hide a fault. Neither the fault type nor a size is given, as a wrong speed
+    also moves the other families (:func:`_wrong_speed`); the level is WARN.
+    """
+    fit_rpm = 60.0 * shaft_hz * found.scale
+    result.fault_detected = False
+    result.fault_type = det.NONE
+    result.detection_confidence = 0.0
+    result.level = LEVEL_WARN
+    result.extra['speed_check'] = {
+        'fitting_fault_type': found.fault_type, 'fitting_shaft_hz': shaft_hz * found.scale,
+        'fitting_rpm': fit_rpm, 'line_hz': found.fundamental_hz,
+        'family_score_db': found.scores[found.fault_type].score_db}
+    notes.append(f'no fault line within +-{100 * tolerance:.1f} % of the kinematic frequencies '
+                 f'at the given {60.0 * shaft_hz:.0f} rpm, but a '
+                 f'{found.fault_type.replace("_", " ")} comb stands out at '
+                 f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
+                 f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '
+                 'speed (--rpm / shaft_hz); no fault type or size given')
     result.message = '; '.join(notes)
     return result
 

@@ -20,6 +20,8 @@ from scipy import fft as sp_fft
 from scipy import signal as sps
 
 MIN_SAMPLES = 256
+# Largest sample magnitude accepted: squares and FFT sums of 1e9 such samples stay finite.
+MAX_ABS_SAMPLE = 1e100
 # A window that opens this many times above its median power opens in an event's ring-down.
 RING_DOWN_FACTOR = 10.0
 
@@ -28,12 +30,20 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
     """
     Validate a 1-D vibration signal; return it as float64 or raise :class:`SignalError`.
 
-    Rejects: non-finite samples, too few samples, a constant signal, and a clipped signal
-    (more than ``clip_fraction`` of the samples sitting on the extreme values).
+    Rejects: no samples or non-numeric ones, complex samples, several channels in one array
+    (an (N, 2) array is no channel: one must be chosen), non-finite samples, amplitudes whose
+    power overflows, too few samples, a constant signal, and a clipped signal (more than
+    ``clip_fraction`` of the samples sitting on the extreme values).
     """
-    x = np.asarray(samples, dtype=np.float64).reshape(-1)
     if fs_hz is None or not np.isfinite(fs_hz) or fs_hz <= 0:
         raise SignalError(f'fs_hz = {fs_hz!r}: the sample rate must be a positive number')
+    raw = np.asarray(samples)
+    if raw.dtype.kind not in 'iuf':
+        raise SignalError(f'signal samples are of type {raw.dtype} ({raw.dtype.kind!r}): they '
+                          'must be real numbers (one channel of vibration)')
+    if sum(size > 1 for size in raw.shape) > 1:
+        raise SignalError(f'signal has shape {raw.shape}: give one channel (a 1-D array)')
+    x = raw.astype(np.float64).reshape(-1)
     if x.size < min_samples:
         raise SignalError(f'signal has {x.size} samples: need at least {min_samples}')
     # One pass each for the extremes: a NaN or inf sample makes one of them non-finite.
@@ -41,6 +51,10 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
     if not (np.isfinite(top) and np.isfinite(bottom)):
         bad = int(np.count_nonzero(~np.isfinite(x)))
         raise SignalError(f'signal has {bad} non-finite samples (NaN/inf)')
+    if max(abs(float(top)), abs(float(bottom))) > MAX_ABS_SAMPLE:
+        raise SignalError(f'signal reaches {max(abs(float(top)), abs(float(bottom))):.3g}: '
+                          f'samples must lie within +-{MAX_ABS_SAMPLE:g} (their power would '
+                          'overflow; rescale the signal)')
     spread = float(top - bottom)
     if spread <= 1e-12 * max(1.0, float(max(top, -bottom))):
         raise SignalError('signal is constant: nothing to analyse')

@@ -107,3 +107,62 @@ def test_row_medians_ignore_nan_as_numpy():
         else:
             expected = np.full(rows, np.nan)
         assert np.array_equal(det._nanmedian_rows(values), expected, equal_nan=True)
+
+
+def _rub_times(rng, period_s, duration_s, jitter=0.0005):
+    """Impact times once per ``period_s`` (a rub or looseness: locked to the shaft angle)."""
+    count = int(duration_s / period_s) + 1
+    return 0.01 + np.cumsum(np.full(count, period_s) * (1 + jitter * rng.standard_normal(count)))
+
+
+@pytest.mark.parametrize('turns', [1.0, 2.0])
+def test_shaft_synchronous_impacts_are_no_bearing_fault(bearing, turns):
+    # A rub once a turn (or looseness every second turn) puts lines at every (half) shaft
+    # order; BPFI x 1.015 = 5.5 x lands the inner-race comb on them (11 x, 22 x).
+    rng = np.random.default_rng(3)
+    n = int(4 * FS)
+    x = _impulse_train(_rub_times(rng, turns / SHAFT_HZ, 4.0), n, FS) + rng.normal(0, 0.2, n)
+    freqs, amp = _spectrum(x)
+    found = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, speed_tolerance=0.015,
+                             threshold_db=12.0)
+    assert found.fault_type == det.NONE
+    assert SHAFT_HZ in [f for f, _ in found.synchronous]  # said, and its lines not counted
+
+
+def test_bearing_comb_beside_a_shaft_synchronous_comb_is_still_found(bearing):
+    ff = fault_frequencies(bearing, SHAFT_HZ)
+    rng = np.random.default_rng(4)
+    n = int(4 * FS)
+    faults = np.cumsum(np.full(500, 1 / ff.bpfo_hz) * (1 + 0.01 * rng.standard_normal(500)))
+    rub = _rub_times(rng, 1.0 / SHAFT_HZ, 4.0)
+    rub_amplitudes = np.full(rub.size, 0.7)
+    x = (_impulse_train(faults, n, FS) + _impulse_train(rub, n, FS, amplitudes=rub_amplitudes)
+         + rng.normal(0, 0.2, n))
+    freqs, amp = _spectrum(x)
+    found = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, speed_tolerance=0.015,
+                             threshold_db=12.0)
+    assert found.synchronous  # the rub's comb is seen...
+    assert found.fault_type == det.OUTER_RACE  # ...and the fault's lines off it still count
+    assert abs(found.fundamental_hz / ff.bpfo_hz - 1) < 0.003
+
+
+def test_fault_line_on_a_shaft_order_counts_when_it_stands_above_the_comb():
+    # The 6203's 2 BSF is 3.99 x the shaft speed: its lines sit on the 4th, 8th... orders of
+    # a rub's comb, and count only where they stand clearly above the comb's own height there.
+    bearing = preset('6203')
+    ff = fault_frequencies(bearing, SHAFT_HZ)
+    rng = np.random.default_rng(5)
+    n = int(4 * FS)
+    count = int(4.0 * 2 * ff.bsf_hz)
+    balls = 0.01 + np.cumsum(np.full(count, 0.5 / ff.bsf_hz)
+                             * (1 + 0.005 * rng.standard_normal(count)))
+    cage = 0.5 + 0.5 * np.cos(2 * math.pi * ff.ftf_hz * balls)
+    rub = _rub_times(rng, 1.0 / SHAFT_HZ, 4.0)
+    x = (_impulse_train(balls, n, FS, amplitudes=cage)
+         + _impulse_train(rub, n, FS)
+         + rng.normal(0, 0.2, n))
+    freqs, amp = _spectrum(x)
+    found = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, speed_tolerance=0.015,
+                             threshold_db=12.0)
+    assert found.synchronous
+    assert found.fault_type == det.BALL

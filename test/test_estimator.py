@@ -74,6 +74,9 @@ def test_arguments_override_metadata(spall):
     ('constant', np.full(20000, 2.0), FS, 'constant'),
     ('short', np.random.default_rng(0).normal(size=2000), FS, 'ball passes'),
     ('low rate', np.random.default_rng(0).normal(size=20000), 1000.0, 'too low'),
+    ('two channels', np.random.default_rng(0).normal(size=(20000, 2)), FS, 'one channel'),
+    ('complex', np.exp(1j * np.arange(20000.0)), FS, 'real numbers'),
+    ('overflowing', 1e300 * np.random.default_rng(0).normal(size=20000), FS, 'overflow'),
 ])
 def test_bad_signals_give_a_reason_not_a_size(name, signal, fs, reason):
     res = estimate_recording(Recording(signal=signal, fs_hz=fs, shaft_hz=SHAFT_HZ))
@@ -81,6 +84,32 @@ def test_bad_signals_give_a_reason_not_a_size(name, signal, fs, reason):
     assert reason in res.message
     assert math.isnan(res.defect_size_mm)
     assert res.level == 'ERROR'
+
+
+@pytest.mark.parametrize('speed_hz', [float('nan'), -5.0, 0.0])
+def test_a_recordings_bad_speed_gives_a_reason_not_an_exception(speed_hz):
+    x = np.random.default_rng(4).normal(size=20000)
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=speed_hz))
+    assert res.level == 'ERROR' and "recording's shaft speed" in res.message
+    with pytest.raises(ParameterError, match='shaft_hz'):  # a bad argument is still refused
+        estimate_recording(Recording(signal=x, fs_hz=FS), shaft_hz=speed_hz)
+
+
+def test_a_fault_comb_off_the_given_speed_warns_of_the_speed_not_ok(spall):
+    # The machine runs 3 % slower than the speed given (a nameplate speed under load): the
+    # lines lie outside the slip tolerance, and silence would hide the fault.
+    bearing = spall.bearing
+    bpfo = fault_frequencies(bearing, SHAFT_HZ).bpfo_hz
+    x, _, _ = spall_signal(FS, 1.0, 0.97 * bpfo, 6e-4, 1.5e-4, snr_db=10.0, seed=7)
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, bearing=bearing))
+    assert res.level == 'WARN' and 'speed looks wrong' in res.message
+    assert not res.fault_detected and math.isnan(res.defect_size_mm)
+    check = res.extra['speed_check']
+    assert check['fitting_fault_type'] == 'outer_race'
+    assert check['fitting_rpm'] == pytest.approx(0.97 * 60.0 * SHAFT_HZ, rel=0.005)
+    quiet = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, bearing=bearing),
+                               off_speed_tolerance=0.0)
+    assert quiet.level == 'OK'  # without the second search it said nothing
 
 
 def test_clipped_spall_signal_is_refused(spall):

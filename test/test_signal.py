@@ -24,6 +24,15 @@ def test_check_signal_rejects_bad_input():
         sig.check_signal(good[:10], fs)
     with pytest.raises(SignalError, match='sample rate'):
         sig.check_signal(good, 0.0)
+    with pytest.raises(SignalError, match='one channel'):
+        sig.check_signal(np.stack([good, 0.5 * good], axis=1), fs)  # not interleaved
+    assert sig.check_signal(good[:, None], fs).shape == good.shape  # a single column is one
+    with pytest.raises(SignalError, match='real numbers'):
+        sig.check_signal(good + 1j * good, fs)
+    with pytest.raises(SignalError, match='real numbers'):
+        sig.check_signal(None, fs)
+    with pytest.raises(SignalError, match='overflow'):
+        sig.check_signal(1e200 * good, fs)
 
 
 def test_ar_fit_recovers_known_model_and_whitens():
