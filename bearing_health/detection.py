@@ -299,6 +299,16 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     for name, (base, side) in families.items():
         scores[name] = score_family(freqs, rel_db, name, base, side, counts[name],
                                     speed_tolerance, comb_levels=levels)
+    # A rolling-element defect strikes the outer and the inner race once per spin each: equal
+    # strikes give the 2 BSF comb, unequal ones (one race's path to the sensor longer) the
+    # whole BSF comb, odd harmonics included. Scored over the same span, the BSF comb wins
+    # only where its odd lines stand out too.
+    spin = score_family(freqs, rel_db, BALL, ff.bsf_hz, ff.ftf_hz,
+                        int(max(1, min(2 * n_harmonics, (max_hz - ff.ftf_hz) // ff.bsf_hz))),
+                        speed_tolerance, comb_levels=levels)
+    if spin.score_db > scores[BALL].score_db:
+        scores[BALL] = FamilyScore(BALL, spin.score_db, 2.0 * spin.frequency_hz, spin.scale,
+                                   spin.harmonics_db, spin.sidebands_db)
     # An inner-race comb is load-zone modulated: its sidebands back it (F7); credit them a bit.
     ir = scores[INNER_RACE]
     if ir.sidebands_db:

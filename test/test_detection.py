@@ -166,3 +166,26 @@ def test_fault_line_on_a_shaft_order_counts_when_it_stands_above_the_comb():
                              threshold_db=12.0)
     assert found.synchronous
     assert found.fault_type == det.BALL
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_a_ball_striking_one_race_harder_is_a_ball_not_the_outer_race(bearing, seed):
+    # Strikes once per spin (BSF: the other race's strike lost on its way to the sensor), in
+    # the load zone only: the BSF comb and its FTF sidebands. 1.5 BSF is BPFO - 1.5 %, so the
+    # outer-race comb finds lines at 3 BSF and 6 BSF and sidebands between (with the 2 BSF
+    # comb alone, seed 5 read as outer race).
+    ff = fault_frequencies(bearing, SHAFT_HZ)
+    rng = np.random.default_rng(seed)
+    n = int(4 * FS)
+    count = int(4.0 * ff.bsf_hz)
+    strikes = 0.01 + np.cumsum(np.full(count, 1.0 / ff.bsf_hz)
+                               * (1 + 0.01 * rng.standard_normal(count)))
+    cage = (ff.ftf_hz * strikes) % 1.0 - 0.5
+    in_zone = np.where(np.abs(cage) < 0.25, np.clip(np.cos(2 * math.pi * cage), 0, None) ** 1.5,
+                       0.0) * (0.8 + 0.4 * rng.uniform(size=count))
+    x = _impulse_train(strikes, n, FS, amplitudes=in_zone) + rng.normal(0, 0.1, n)
+    freqs, amp = _spectrum(x)
+    found = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, speed_tolerance=0.015,
+                             threshold_db=12.0)
+    assert found.fault_type == det.BALL
+    assert found.fundamental_hz == pytest.approx(2.0 * ff.bsf_hz, rel=0.005)  # the 2 BSF line
