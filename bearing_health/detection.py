@@ -258,6 +258,30 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 
 
+def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance):
+    """
+    Return the present shaft-synchronous combs and their per-bin heights (None: none).
+
+    ``combs`` are the families' ``(name, line_hz, sideband_hz, harmonics)``: the orders where
+    their lines and sidebands may lie (within the scale ``tolerance`` and a line window) are
+    not counted in a synchronous comb's height (:func:`synchronous_combs`). A comb counts when
+    it stands :data:`SYNCHRONOUS_PRESENT_DB` over the background and its spacing spans
+    :data:`MIN_SYNCHRONOUS_SPACING_WINDOWS` line windows.
+    """
+    window_hz = 3.0 * (freqs[1] - freqs[0])  # a line's window (score_family's, 3 bins)
+    bands = [((h * base + offset) * (1 - tolerance) - window_hz,
+              (h * base + offset) * (1 + tolerance) + window_hz)
+             for _, base, side, n in combs for h in range(1, n + 1)
+             for offset in ((0.0, -side, side) if side else (0.0,))]
+    top_hz = min(freqs[-1], max(n * base * (1 + tolerance) + side for _, base, side, n in combs))
+    present = tuple((f, h) for f, h in synchronous_combs(freqs, rel_db, shaft_hz, top_hz, bands)
+                    if h >= SYNCHRONOUS_PRESENT_DB
+                    and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
+    if not present:
+        return present, None
+    return present, synchronous_levels(freqs, rel_db, [f for f, _ in present], top_hz)
+
+
 def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n_harmonics=4,
                  threshold_db=DETECTION_THRESHOLD_DB, rel_db=None):
     """
@@ -271,44 +295,28 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     ff = fault_frequencies(bearing, shaft_hz)
     if rel_db is None:
         rel_db = relative_db(freqs, amplitude, bearing, shaft_hz)
-    # Inner-race sidebands at +-f_s need the scale of the shaft speed, so pass it as such.
-    families = {
-        OUTER_RACE: (ff.bpfo_hz, 0.0),
-        INNER_RACE: (ff.bpfi_hz, ff.shaft_hz),
-        BALL: (2.0 * ff.bsf_hz, ff.ftf_hz),
-    }
+    # (fault type, line spacing, sideband spacing, harmonics): inner-race sidebands at +-f_s
+    # need the scale of the shaft speed, so they are passed as such. A rolling-element defect
+    # strikes the outer and the inner race once per spin each: equal strikes give the 2 BSF
+    # comb, unequal ones (one race's path to the sensor longer) the whole BSF comb, odd
+    # harmonics included; scored over the same span, the BSF comb wins only where its odd
+    # lines stand out too.
     max_hz = freqs[-1]
-    counts = {name: int(max(1, min(n_harmonics, (max_hz - side) // base)))
-              for name, (base, side) in families.items()}
-    top_hz = min(max_hz, max(counts[name] * base * (1 + speed_tolerance) + side
-                             for name, (base, side) in families.items()))
-    window_hz = 3.0 * (freqs[1] - freqs[0])  # a line's window (score_family's, 3 bins)
-    bands = []
-    for name, (base, side) in families.items():
-        for h in range(1, counts[name] + 1):
-            for offset in ((0.0, -side, side) if side else (0.0,)):
-                bands.append(((h * base + offset) * (1 - speed_tolerance) - window_hz,
-                              (h * base + offset) * (1 + speed_tolerance) + window_hz))
-    combs = synchronous_combs(freqs, rel_db, ff.shaft_hz, top_hz, bands)
-    present = tuple((f, h) for f, h in combs if h >= SYNCHRONOUS_PRESENT_DB
-                    and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
-    levels = None
-    if present:
-        levels = synchronous_levels(freqs, rel_db, [f for f, _ in present], top_hz)
+    combs = [(OUTER_RACE, ff.bpfo_hz, 0.0, n_harmonics), (INNER_RACE, ff.bpfi_hz, ff.shaft_hz,
+             n_harmonics), (BALL, 2.0 * ff.bsf_hz, ff.ftf_hz, n_harmonics),
+             (BALL, ff.bsf_hz, ff.ftf_hz, 2 * n_harmonics)]
+    combs = [(name, base, side, int(max(1, min(n, (max_hz - side) // base))))
+             for name, base, side, n in combs]
+    present, levels = _synchronous_context(freqs, rel_db, ff.shaft_hz, combs, speed_tolerance)
     scores = {}
-    for name, (base, side) in families.items():
-        scores[name] = score_family(freqs, rel_db, name, base, side, counts[name],
-                                    speed_tolerance, comb_levels=levels)
-    # A rolling-element defect strikes the outer and the inner race once per spin each: equal
-    # strikes give the 2 BSF comb, unequal ones (one race's path to the sensor longer) the
-    # whole BSF comb, odd harmonics included. Scored over the same span, the BSF comb wins
-    # only where its odd lines stand out too.
-    spin = score_family(freqs, rel_db, BALL, ff.bsf_hz, ff.ftf_hz,
-                        int(max(1, min(2 * n_harmonics, (max_hz - ff.ftf_hz) // ff.bsf_hz))),
-                        speed_tolerance, comb_levels=levels)
-    if spin.score_db > scores[BALL].score_db:
-        scores[BALL] = FamilyScore(BALL, spin.score_db, 2.0 * spin.frequency_hz, spin.scale,
-                                   spin.harmonics_db, spin.sidebands_db)
+    for name, base, side, n in combs:
+        found = score_family(freqs, rel_db, name, base, side, n, speed_tolerance,
+                             comb_levels=levels)
+        if name == BALL and base < 1.5 * ff.bsf_hz:  # the BSF comb: report its 2 BSF line
+            found = FamilyScore(BALL, found.score_db, 2.0 * found.frequency_hz, found.scale,
+                                found.harmonics_db, found.sidebands_db)
+        if name not in scores or found.score_db > scores[name].score_db:
+            scores[name] = found
     # An inner-race comb is load-zone modulated: its sidebands back it (F7); credit them a bit.
     ir = scores[INNER_RACE]
     if ir.sidebands_db:
