@@ -145,36 +145,60 @@ def relative_db(freqs_hz, amplitude, bearing, shaft_hz):
     return 20.0 * np.log10((amp + 1e-30) / background)
 
 
-def synchronous_levels(freqs, rel_db, spacings_hz, top_hz, reach_fraction=0.25, neighbours=2):
+def synchronous_levels(freqs, rel_db, spacings_hz, top_hz, family_bands_hz=(),
+                       reach_fraction=0.25, neighbours=2):
     """
     Return, per bin, the height (dB) a present synchronous comb has there (-inf: none).
 
-    Each line k x spacing up to ``top_hz`` is followed from its peak (within a bin of the
-    order) down its skirts while they stand over :data:`SYNCHRONOUS_SKIRT_DB`, at most
-    ``reach_fraction`` of the spacing each way (a speed that wanders widens the high orders).
-    Its bins get the comb's local height: the median of the ``neighbours`` lines either side
-    (not its own, which a fault line on it would raise).
+    Each line k x spacing (``spacings_hz``: :func:`synchronous_combs`) up to ``top_hz`` is
+    followed from its peak (within a bin of the order) down its skirts (:func:`_skirt_end`),
+    at most ``reach_fraction`` of the spacing each way (a speed that wanders widens the high
+    orders). Its bins get the comb's local height: the median of the
+    ``neighbours`` nearest lines either side that lie outside ``family_bands_hz`` (where a
+    fault's own lines and sidebands may sit, on the comb or not), the comb's median when
+    there are none.
     """
     df = freqs[1] - freqs[0]
+    bands = np.asarray(family_bands_hz, dtype=np.float64).reshape(-1, 2)
     levels = np.full(rel_db.size, -np.inf)
     for spacing in spacings_hz:
-        reach = max(1, int(reach_fraction * spacing / df))
-        centres = np.rint(np.arange(spacing, top_hz + 0.5 * spacing, spacing) / df).astype(int)
-        centres = centres[(centres >= 2) & (centres + 2 < rel_db.size)]
-        peaks = centres - 1 + np.array([int(np.argmax(rel_db[c - 1:c + 2])) for c in centres],
-                                       dtype=int)
+        lines = np.arange(1.0, top_hz / spacing + 1e-9, 1.0) * spacing
+        centres = np.rint(lines / df).astype(int)
+        inside = (centres >= 2) & (centres + 2 < rel_db.size)
+        lines, centres = lines[inside], centres[inside]
+        if centres.size == 0:
+            continue
+        peaks = centres - 1 + np.array([int(np.argmax(rel_db[c - 1:c + 2])) for c in centres])
         heights = rel_db[peaks]
+        kept = ~np.any((lines[:, None] >= bands[None, :, 0])
+                       & (lines[:, None] <= bands[None, :, 1]), axis=1)
+        fallback = float(np.median(heights[kept])) if np.any(kept) else float(np.median(heights))
+        reach = max(1, int(reach_fraction * spacing / df))
+        orders = np.arange(lines.size)
         for k, c in enumerate(peaks):
-            around = np.r_[heights[max(0, k - neighbours):k], heights[k + 1:k + 1 + neighbours]]
-            if around.size == 0:
-                continue
-            lo, hi = c, c
-            while lo > max(1, c - reach) and rel_db[lo - 1] > SYNCHRONOUS_SKIRT_DB:
-                lo -= 1
-            while hi < min(rel_db.size - 1, c + reach) and rel_db[hi + 1] > SYNCHRONOUS_SKIRT_DB:
-                hi += 1
-            np.maximum(levels[lo:hi + 1], float(np.median(around)), out=levels[lo:hi + 1])
+            near = (np.abs(orders - k) <= 2 * neighbours) & (orders != k)
+            clear = near & kept
+            around = heights[clear] if np.any(clear) else heights[near]
+            level = float(np.median(around)) if around.size else fallback
+            lo = _skirt_end(rel_db, c, -1, max(1, c - reach))
+            hi = _skirt_end(rel_db, c, 1, min(rel_db.size - 1, c + reach))
+            np.maximum(levels[lo:hi + 1], level, out=levels[lo:hi + 1])
     return levels
+
+
+def _skirt_end(rel_db, peak, step, limit):
+    """
+    Return the last bin of a line's skirt from ``peak`` in direction ``step`` (up to ``limit``).
+
+    The skirt goes on while it stands over :data:`SYNCHRONOUS_SKIRT_DB` and does not rise
+    :data:`SYNCHRONOUS_EXCESS_DB` over its lowest point so far (that is another line, such as
+    a fault line beside the order).
+    """
+    i, lowest = peak, rel_db[peak]
+    while i != limit and SYNCHRONOUS_SKIRT_DB < rel_db[i + step] <= lowest + SYNCHRONOUS_EXCESS_DB:
+        i += step
+        lowest = min(lowest, rel_db[i])
+    return i
 
 
 def _comb_explains(levels, freqs, lines_hz, heights_db, half_width_bins):
@@ -232,10 +256,11 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     # Vectorised over scales and harmonics (NaN where the window leaves the spectrum).
     peak = _peaks_db(rel_db, freqs, lines_hz, half_width_bins)
     if comb_levels is not None:
-        on_comb = _comb_explains(comb_levels, freqs, lines_hz, peak, half_width_bins)
+        inside = np.isfinite(peak)
+        on_comb = _comb_explains(comb_levels, freqs, lines_hz, peak, half_width_bins) & inside
         peak = np.where(on_comb, np.nan, peak)
-        kept = np.sum(~on_comb, axis=1)
-        peak[2 * kept < n_harmonics] = np.nan
+        kept = np.sum(inside & ~on_comb, axis=1)
+        peak[2 * kept < np.sum(inside, axis=1)] = np.nan
     valid = np.isfinite(peak)
     counts = valid.sum(axis=1)
     if not np.any(counts):
@@ -279,7 +304,7 @@ def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance):
                     and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
     if not present:
         return present, None
-    return present, synchronous_levels(freqs, rel_db, [f for f, _ in present], top_hz)
+    return present, synchronous_levels(freqs, rel_db, [f for f, _ in present], top_hz, bands)
 
 
 def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n_harmonics=4,
@@ -302,9 +327,13 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
     # harmonics included; scored over the same span, the BSF comb wins only where its odd
     # lines stand out too.
     max_hz = freqs[-1]
+    # (When BSF itself lies within the tolerance of a half shaft order, as the 6203's 1.99 x,
+    # the BSF comb is every (half) order's: it cannot be told from shaft-synchronous lines.)
     combs = [(OUTER_RACE, ff.bpfo_hz, 0.0, n_harmonics), (INNER_RACE, ff.bpfi_hz, ff.shaft_hz,
-             n_harmonics), (BALL, 2.0 * ff.bsf_hz, ff.ftf_hz, n_harmonics),
-             (BALL, ff.bsf_hz, ff.ftf_hz, 2 * n_harmonics)]
+             n_harmonics), (BALL, 2.0 * ff.bsf_hz, ff.ftf_hz, n_harmonics)]
+    half_orders = 2.0 * ff.bsf_hz / ff.shaft_hz
+    if abs(half_orders - round(half_orders)) > speed_tolerance * half_orders:
+        combs.append((BALL, ff.bsf_hz, ff.ftf_hz, 2 * n_harmonics))
     combs = [(name, base, side, int(max(1, min(n, (max_hz - side) // base))))
              for name, base, side, n in combs]
     present, levels = _synchronous_context(freqs, rel_db, ff.shaft_hz, combs, speed_tolerance)

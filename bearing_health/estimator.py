@@ -397,7 +397,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     })
     # Odd and even passes must agree on the entry; their disagreement widens the uncertainty.
     speed_mm_s = cage_speed_rad_s(bearing, shaft_eff) * bearing.outer_race_radius_m * 1e3
-    halves_mm = speed_mm_s * events.diagnostics.get('half_disagreement_s', 0.0)
+    disagreement_s = events.diagnostics.get('half_disagreement_s', 0.0)
+    # (A half with no entry at all is inconsistent: the floor below covers it, not an inf.)
+    halves_mm = speed_mm_s * disagreement_s if math.isfinite(disagreement_s) else 0.0
     # Combined standard uncertainty (GUM): the scatter between passes and halves, and the
     # method's own error, measured as its MAE over the simulated 1-4 mm grid (BENCHMARKS.md).
     result.uncertainty_mm = math.hypot(result.uncertainty_mm, halves_mm,

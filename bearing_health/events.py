@@ -920,6 +920,10 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     else:
         slip_n, interval_n = 0.0, period_n
     pre_n = int(min(opt.max_gap_fraction * interval_n, interval_n - 3.0 * slip_n))
+    if pre_n < 8:  # the located impacts are no steady train (another impact source among them)
+        raise SignalError(f'the pass intervals scatter by {slip_n:.0f} samples of '
+                          f'{interval_n:.0f}: no window before the impacts is clear of the '
+                          'previous pass (impacts of another source, or a speed that varies)')
     post_n = max(4, int(round(2.0 * pivot_s * fs_hz)))
     offsets = np.arange(-pre_n, post_n + 1)
     idx0 = np.rint(impacts).astype(int)

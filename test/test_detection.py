@@ -189,3 +189,23 @@ def test_a_ball_striking_one_race_harder_is_a_ball_not_the_outer_race(bearing, s
                              threshold_db=12.0)
     assert found.fault_type == det.BALL
     assert found.fundamental_hz == pytest.approx(2.0 * ff.bsf_hz, rel=0.005)  # the 2 BSF line
+
+
+@pytest.mark.parametrize('snr_db', [0.0, 20.0])
+def test_an_inner_race_fault_on_a_shaft_order_is_still_an_inner_race_fault(snr_db):
+    # A load zone modulates the inner-race impacts at the shaft rate: its own lines at every
+    # shaft order are no rub. With 1 % slip the NU209's BPFI (8.08 x) lies on the 8th order,
+    # its +-f_s sidebands on the 7th and 9th: they are the fault's, and count.
+    bearing = preset('nu209')
+    rate = 0.99 * fault_frequencies(bearing, SHAFT_HZ).bpfi_hz
+    rng = np.random.default_rng(7)
+    n = int(2 * FS)
+    times = np.arange(0.005, 2.0, 1 / rate) + rng.normal(0, 0.01 / rate, int(2.0 * rate))
+    zone = np.clip(np.cos(2 * math.pi * SHAFT_HZ * times), 0, None) ** 1.5
+    x = _impulse_train(times, n, FS, amplitudes=zone)
+    x += rng.normal(0, math.sqrt(np.mean(x ** 2) / 10 ** (snr_db / 10)), n)
+    freqs, amp = _spectrum(x)
+    found = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, speed_tolerance=0.015,
+                             threshold_db=12.0)
+    assert found.fault_type == det.INNER_RACE
+    assert found.fundamental_hz == pytest.approx(rate, rel=0.003)

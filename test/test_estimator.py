@@ -112,6 +112,48 @@ def test_a_fault_comb_off_the_given_speed_warns_of_the_speed_not_ok(spall):
     assert quiet.level == 'OK'  # without the second search it said nothing
 
 
+def test_a_healthy_machine_with_a_rub_is_ok_not_a_speed_warning():
+    # A rub once a turn: lines at every shaft order, which the +-5 % search would otherwise
+    # slide a fault comb onto.
+    rng = np.random.default_rng(8)
+    n = int(2 * FS)
+    t = np.arange(int(0.004 * FS)) / FS
+    ring = np.exp(-t / 4e-4) * np.sin(2 * math.pi * 5000.0 * t)
+    x = rng.normal(0, 0.2, n)
+    for start in np.rint(np.arange(0.01, 1.99, 1.0 / SHAFT_HZ) * FS).astype(int):
+        x[start:start + ring.size] += ring
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ,
+                                       bearing=preset('6205')))
+    assert res.level == 'OK' and 'speed looks wrong' not in res.message
+    assert 'shaft-synchronous' in res.message
+
+
+def test_impacts_of_another_source_give_a_reason_not_an_exception():
+    # An outer-race train and a rub as strong: the located impacts are no steady train, and
+    # the window before them would be empty (it raised from the FFT before).
+    bearing = preset('nu209')
+    shaft_hz = 1797.0 / 60.0
+    bpfo = 0.99 * fault_frequencies(bearing, shaft_hz).bpfo_hz
+    rng = np.random.default_rng(2)
+    fs, n = 48000.0, 48000
+    t = np.arange(int(0.01 * fs)) / fs
+    ring = np.exp(-800 * t) * np.sin(2 * math.pi * 3000 * t)
+    rub = np.exp(-400 * t) * np.sin(2 * math.pi * 4200 * t)
+    x = np.zeros(n)
+    for ti in np.arange(0, 1.0, 1 / bpfo) + rng.normal(0, 0.01 / bpfo, int(np.ceil(bpfo))):
+        i = int(ti * fs)
+        if 0 <= i < n - ring.size:
+            x[i:i + ring.size] += ring
+    for ti in np.arange(0, 1.0, 1 / shaft_hz):
+        i = int(ti * fs)
+        if i < n - rub.size:
+            x[i:i + rub.size] += rub
+    x += rng.normal(0, math.sqrt(np.mean(x ** 2)), n)
+    res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=shaft_hz, bearing=bearing))
+    assert res.fault_type == 'outer_race' and math.isnan(res.defect_size_mm)
+    assert 'pass intervals scatter' in res.message
+
+
 def test_clipped_spall_signal_is_refused(spall):
     x = np.clip(spall.signal, -0.2 * np.abs(spall.signal).max(), 0.2 * np.abs(spall.signal).max())
     res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ))
