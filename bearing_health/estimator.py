@@ -37,11 +37,11 @@ METHOD_RELATIVE_UNCERTAINTY = 0.045
 # simulator's truth over the 1-4 mm grid at 15 dB, BENCHMARKS.md): the exit burst stands out
 # of the noise 1-4 samples after the first corner contact, the coherent de-stress onset is
 # read 0-3 samples late.
+EXIT_ONSET_SAMPLES = 2.5
+ENTRY_ONSET_SAMPLES = 1.5
 # How much more than the detection threshold (dB) a comb found only off the given speed must
 # stand out to warn of a wrong speed: the wider search has ~3 x the chances of a false line.
 OFF_SPEED_MARGIN_DB = 6.0
-EXIT_ONSET_SAMPLES = 2.5
-ENTRY_ONSET_SAMPLES = 1.5
 
 
 @dataclass(frozen=True)
@@ -246,8 +246,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
                                            threshold_db=opt.detection_threshold_db,
                                            rel_db=rel_db), band, (freqs, amp, rel_db)))
-    decision, band, (freqs, amp, rel_db) = max(decisions, key=lambda d: max(
-        s.score_db for s in d[0].scores.values()))
+    decision, band, (freqs, amp, rel_db) = max(decisions, key=lambda d: _best_score(d[0]))
     result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
                        'exit_times_s': None}
     result.detection_confidence = decision.confidence
@@ -269,12 +268,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
     if decision.fault_type == det.NONE and opt.off_speed_tolerance > opt.speed_tolerance:
-        off = max((det.detect_fault(spectra[0], spectra[1], bearing, shaft_hz,
-                                    opt.off_speed_tolerance,
+        off = max((det.detect_fault(freqs_b, amp_b, bearing, shaft_hz, opt.off_speed_tolerance,
                                     threshold_db=opt.detection_threshold_db
-                                    + OFF_SPEED_MARGIN_DB, rel_db=spectra[2])
-                   for _, _, spectra in decisions), key=lambda d: max(
-            s.score_db for s in d.scores.values()))
+                                    + OFF_SPEED_MARGIN_DB, rel_db=rel_b)
+                   for _, _, (freqs_b, amp_b, rel_b) in decisions), key=_best_score)
         if off.fault_type != det.NONE:
             return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
     if decision.fault_type != det.OUTER_RACE:
@@ -477,6 +474,11 @@ def _wrong_speed(check, notes, result):
                  f'shaft_hz); no fault type or size given')
     result.message = '; '.join(notes)
     return result
+
+
+def _best_score(detection):
+    """Return the highest family score (dB) of a :class:`~bearing_health.detection.Detection`."""
+    return max(score.score_db for score in detection.scores.values())
 
 
 def _off_speed(found, shaft_hz, tolerance, notes, result):
