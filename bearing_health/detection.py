@@ -153,13 +153,11 @@ def synchronous_levels(freqs, rel_db, spacings_hz, top_hz, family_bands_hz=(),
     Each line k x spacing (``spacings_hz``: :func:`synchronous_combs`) up to ``top_hz`` is
     followed from its peak (within a bin of the order) down its skirts (:func:`_skirt_end`),
     at most ``reach_fraction`` of the spacing each way (a speed that wanders widens the high
-    orders). Its bins get the comb's local height: the median of the
-    ``neighbours`` nearest lines either side that lie outside ``family_bands_hz`` (where a
-    fault's own lines and sidebands may sit, on the comb or not), the comb's median when
-    there are none.
+    orders). Its bins get the comb's local height: the median of its lines within
+    2 x ``neighbours`` orders that lie outside ``family_bands_hz`` (where a fault's own lines
+    and sidebands may sit, on the comb or not), or of all its lines there when none does.
     """
     df = freqs[1] - freqs[0]
-    bands = np.asarray(family_bands_hz, dtype=np.float64).reshape(-1, 2)
     levels = np.full(rel_db.size, -np.inf)
     for spacing in spacings_hz:
         lines = np.arange(1.0, top_hz / spacing + 1e-9, 1.0) * spacing
@@ -170,20 +168,26 @@ def synchronous_levels(freqs, rel_db, spacings_hz, top_hz, family_bands_hz=(),
             continue
         peaks = centres - 1 + np.array([int(np.argmax(rel_db[c - 1:c + 2])) for c in centres])
         heights = rel_db[peaks]
-        kept = ~np.any((lines[:, None] >= bands[None, :, 0])
-                       & (lines[:, None] <= bands[None, :, 1]), axis=1)
-        fallback = float(np.median(heights[kept])) if np.any(kept) else float(np.median(heights))
+        kept = ~_in_bands(lines, family_bands_hz)
         reach = max(1, int(reach_fraction * spacing / df))
         orders = np.arange(lines.size)
         for k, c in enumerate(peaks):
             near = (np.abs(orders - k) <= 2 * neighbours) & (orders != k)
+            if not np.any(near):
+                continue  # a single line is no comb
             clear = near & kept
-            around = heights[clear] if np.any(clear) else heights[near]
-            level = float(np.median(around)) if around.size else fallback
+            level = float(np.median(heights[clear] if np.any(clear) else heights[near]))
             lo = _skirt_end(rel_db, c, -1, max(1, c - reach))
             hi = _skirt_end(rel_db, c, 1, min(rel_db.size - 1, c + reach))
             np.maximum(levels[lo:hi + 1], level, out=levels[lo:hi + 1])
     return levels
+
+
+def _in_bands(lines_hz, bands_hz):
+    """Return whether each line lies in any of the ``(low, high)`` bands (boolean array)."""
+    bands = np.asarray(bands_hz, dtype=np.float64).reshape(-1, 2)
+    lines = np.asarray(lines_hz, dtype=np.float64)[:, None]
+    return np.any((lines >= bands[None, :, 0]) & (lines <= bands[None, :, 1]), axis=1)
 
 
 def _skirt_end(rel_db, peak, step, limit):
@@ -227,13 +231,11 @@ def synchronous_combs(freqs, rel_db, shaft_hz, top_hz, family_bands_hz=(), half_
     pairs: where a fault family's lines and sidebands may lie) are not counted: a fault whose
     lines sit near shaft orders is no synchronous comb.
     """
-    bands = np.asarray(family_bands_hz, dtype=np.float64).reshape(-1, 2)
     out = []
     for spacing, first in ((shaft_hz, 1.0), (0.5 * shaft_hz, 0.5)):
         lines = np.arange(first, top_hz / shaft_hz + 1e-9, 1.0) * shaft_hz
-        inside = np.any((lines[:, None] >= bands[None, :, 0])
-                        & (lines[:, None] <= bands[None, :, 1]), axis=1)
-        heights = _peaks_db(rel_db, freqs, lines[~inside], half_width_bins)
+        heights = _peaks_db(rel_db, freqs, lines[~_in_bands(lines, family_bands_hz)],
+                            half_width_bins)
         heights = heights[np.isfinite(heights)]
         out.append((float(spacing), float(np.median(heights)) if heights.size else -np.inf))
     return tuple(out)
