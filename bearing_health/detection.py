@@ -205,19 +205,20 @@ def _skirt_end(rel_db, peak, step, limit):
     return i
 
 
-def _comb_explains(levels, freqs, lines_hz, heights_db, half_width_bins):
+def _without_comb_lines(levels, freqs, lines_hz, heights_db, half_width_bins):
     """
-    Return whether a synchronous comb explains each line (boolean array).
+    Return ``heights_db`` with NaN for the lines that a synchronous comb explains.
 
-    It does where the line's window lies on the comb's line and the line stands less than
-    :data:`SYNCHRONOUS_EXCESS_DB` above the comb's local height there.
+    A comb explains a line whose window lies on the comb's line (``levels``,
+    :func:`synchronous_levels`) and which stands less than :data:`SYNCHRONOUS_EXCESS_DB` above
+    the comb's local height there.
     """
     bins = np.rint(np.asarray(lines_hz) / (freqs[1] - freqs[0])).astype(int)
     level = np.full(bins.shape, -np.inf)
     for j in range(-half_width_bins, half_width_bins + 1):
         np.maximum(level, levels[np.clip(bins + j, 0, levels.size - 1)], out=level)
     with np.errstate(invalid='ignore'):
-        return np.isfinite(level) & ~(heights_db > level + SYNCHRONOUS_EXCESS_DB)
+        return np.where(heights_db > level + SYNCHRONOUS_EXCESS_DB, heights_db, np.nan)
 
 
 def synchronous_combs(freqs, rel_db, shaft_hz, top_hz, family_bands_hz=(), half_width_bins=1):
@@ -258,11 +259,9 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     # Vectorised over scales and harmonics (NaN where the window leaves the spectrum).
     peak = _peaks_db(rel_db, freqs, lines_hz, half_width_bins)
     if comb_levels is not None:
-        inside = np.isfinite(peak)
-        on_comb = _comb_explains(comb_levels, freqs, lines_hz, peak, half_width_bins) & inside
-        peak = np.where(on_comb, np.nan, peak)
-        kept = np.sum(inside & ~on_comb, axis=1)
-        peak[2 * kept < np.sum(inside, axis=1)] = np.nan
+        inside = np.sum(np.isfinite(peak), axis=1)
+        peak = _without_comb_lines(comb_levels, freqs, lines_hz, peak, half_width_bins)
+        peak[2 * np.sum(np.isfinite(peak), axis=1) < inside] = np.nan
     valid = np.isfinite(peak)
     counts = valid.sum(axis=1)
     if not np.any(counts):
@@ -279,8 +278,7 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
                  + np.array([-sideband_hz, sideband_hz])[None, :] * scale).ravel()
         sb = _peaks_db(rel_db, freqs, lines, half_width_bins)
         if comb_levels is not None:
-            sb = np.where(_comb_explains(comb_levels, freqs, lines, sb, half_width_bins),
-                          np.nan, sb)
+            sb = _without_comb_lines(comb_levels, freqs, lines, sb, half_width_bins)
         sidebands = tuple(float(h) for h in sb[np.isfinite(sb)])
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 

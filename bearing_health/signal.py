@@ -51,12 +51,12 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
     if not (np.isfinite(top) and np.isfinite(bottom)):
         bad = int(np.count_nonzero(~np.isfinite(x)))
         raise SignalError(f'signal has {bad} non-finite samples (NaN/inf)')
-    if max(abs(float(top)), abs(float(bottom))) > MAX_ABS_SAMPLE:
-        raise SignalError(f'signal reaches {max(abs(float(top)), abs(float(bottom))):.3g}: '
-                          f'samples must lie within +-{MAX_ABS_SAMPLE:g} (their power would '
-                          'overflow; rescale the signal)')
+    reach = max(float(top), -float(bottom))
+    if reach > MAX_ABS_SAMPLE:
+        raise SignalError(f'signal reaches {reach:.3g}: samples must lie within '
+                          f'+-{MAX_ABS_SAMPLE:g} (their power would overflow; rescale the signal)')
     spread = float(top - bottom)
-    if spread <= 1e-12 * max(1.0, float(max(top, -bottom))):
+    if spread <= 1e-12 * max(1.0, reach):
         raise SignalError('signal is constant: nothing to analyse')
     tol = 1e-9 * spread
     at_rails = np.count_nonzero(x >= top - tol) + np.count_nonzero(x <= bottom + tol)
