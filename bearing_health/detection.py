@@ -29,9 +29,11 @@ FAULT_TYPES = (OUTER_RACE, INNER_RACE, BALL, NONE)
 
 DETECTION_THRESHOLD_DB = 6.0
 # A shaft-synchronous comb is present when the median of its line heights over the orders up
-# to the highest fault line is this far (dB) above the background: noise alone gives ~3.6 dB
-# (median of the largest of 3 Rayleigh bins over their median), with a spread of the median
-# over ~20 orders well under 1 dB.
+# to the highest fault line stands this far (dB) above the median height of line windows at
+# the quarter orders, where no comb line lies: that null reads ~3.6 dB on noise alone (the
+# largest of 3 Rayleigh bins over their median) and more beside a fault's slip-broadened
+# lines, and the family bands leave only 3-8 orders to count, whose median scatters by
+# 1-2 dB (over the background alone, 23 of 462 simulated outer-race faults had shown a comb).
 SYNCHRONOUS_PRESENT_DB = 6.0
 # A present comb's line occupies the bins around it down to this height (dB) on each skirt.
 SYNCHRONOUS_SKIRT_DB = 6.0
@@ -223,23 +225,27 @@ def _without_comb_lines(levels, freqs, lines_hz, heights_db, half_width_bins):
 
 def synchronous_combs(freqs, rel_db, shaft_hz, top_hz, family_bands_hz=(), half_width_bins=1):
     """
-    Return ``(spacing_hz, median_db)`` of the shaft-synchronous combs, present or not.
+    Return ``(spacing_hz, median_db, null_db)`` of the shaft-synchronous combs, present or not.
 
     The comb at the shaft orders k f_s and the one at the odd half orders (k + 1/2) f_s (a
     turn-and-a-half periodicity: half-order looseness or rub, whose lines then also fill the
     whole orders), up to ``top_hz``: the median of their line heights, each measured as
-    :func:`score_family` measures a line. Orders inside ``family_bands_hz`` (``(low, high)``
-    pairs: where a fault family's lines and sidebands may lie) are not counted: a fault whose
-    lines sit near shaft orders is no synchronous comb.
+    :func:`score_family` measures a line, and ``null_db``, the median of the same measure at
+    the quarter orders (k + 1/4) f_s and (k + 3/4) f_s, clear of both combs. Orders inside
+    ``family_bands_hz`` (``(low, high)`` pairs: where a fault family's lines and sidebands may
+    lie) are not counted: a fault whose lines sit near shaft orders is no synchronous comb.
     """
-    out = []
-    for spacing, first in ((shaft_hz, 1.0), (0.5 * shaft_hz, 0.5)):
-        lines = np.arange(first, top_hz / shaft_hz + 1e-9, 1.0) * shaft_hz
+    def median_height(*firsts):
+        lines = np.concatenate([np.arange(first, top_hz / shaft_hz + 1e-9, 1.0)
+                                for first in firsts]) * shaft_hz
         heights = _peaks_db(rel_db, freqs, lines[~_in_bands(lines, family_bands_hz)],
                             half_width_bins)
         heights = heights[np.isfinite(heights)]
-        out.append((float(spacing), float(np.median(heights)) if heights.size else -np.inf))
-    return tuple(out)
+        return float(np.median(heights)) if heights.size else -np.inf
+
+    null = median_height(0.25, 0.75)
+    return tuple((float(spacing), median_height(first), null)
+                 for spacing, first in ((shaft_hz, 1.0), (0.5 * shaft_hz, 0.5)))
 
 
 def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, tolerance,
@@ -283,15 +289,17 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 
 
-def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance):
+def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance, known_spacings_hz=()):
     """
     Return the present shaft-synchronous combs and their per-bin heights (None: none).
 
     ``combs`` are the families' ``(name, line_hz, sideband_hz, harmonics)``: the orders where
     their lines and sidebands may lie (within the scale ``tolerance`` and a line window) are
     not counted in a synchronous comb's height (:func:`synchronous_combs`). A comb counts when
-    it stands :data:`SYNCHRONOUS_PRESENT_DB` over the background and its spacing spans
-    :data:`MIN_SYNCHRONOUS_SPACING_WINDOWS` line windows.
+    it stands :data:`SYNCHRONOUS_PRESENT_DB` over the quarter orders' null (and over the
+    background) and its spacing spans :data:`MIN_SYNCHRONOUS_SPACING_WINDOWS` line windows.
+    A comb of ``known_spacings_hz`` (present in another spectrum of the record) counts when it
+    stands that far over the background alone.
     """
     window_hz = 3.0 * (freqs[1] - freqs[0])  # a line's window (score_family's, 3 bins)
     bands = [((h * base + offset) * (1 - tolerance) - window_hz,
@@ -299,8 +307,10 @@ def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance):
              for _, base, side, n in combs for h in range(1, n + 1)
              for offset in ((0.0, -side, side) if side else (0.0,))]
     top_hz = min(freqs[-1], max(n * base * (1 + tolerance) + side for _, base, side, n in combs))
-    present = tuple((f, h) for f, h in synchronous_combs(freqs, rel_db, shaft_hz, top_hz, bands)
-                    if h >= SYNCHRONOUS_PRESENT_DB
+    present = tuple((f, h) for f, h, null in synchronous_combs(freqs, rel_db, shaft_hz, top_hz,
+                                                               bands)
+                    if h - (0.0 if f in known_spacings_hz else max(null, 0.0))
+                    >= SYNCHRONOUS_PRESENT_DB
                     and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
     if not present:
         return present, None
@@ -308,13 +318,15 @@ def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance):
 
 
 def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n_harmonics=4,
-                 threshold_db=DETECTION_THRESHOLD_DB, rel_db=None):
+                 threshold_db=DETECTION_THRESHOLD_DB, rel_db=None, known_combs_hz=()):
     """
     Decide the fault type from a squared-envelope spectrum ``(freqs_hz, amplitude)``.
 
     ``shaft_hz`` is the nominal shaft speed; lines are searched within +-``speed_tolerance``
     of their kinematic positions. ``rel_db``: :func:`relative_db` of the spectrum (reuse;
-    computed when None). Returns a :class:`Detection`.
+    computed when None). ``known_combs_hz``: spacings of the synchronous combs present in
+    another spectrum of the same record (a rub is the machine's, not the band's). Returns a
+    :class:`Detection`.
     """
     freqs = np.asarray(freqs_hz, dtype=np.float64)
     ff = fault_frequencies(bearing, shaft_hz)
@@ -336,7 +348,8 @@ def detect_fault(freqs_hz, amplitude, bearing, shaft_hz, speed_tolerance=0.01, n
         combs.append((BALL, ff.bsf_hz, ff.ftf_hz, 2 * n_harmonics))
     combs = [(name, base, side, int(max(1, min(n, (max_hz - side) // base))))
              for name, base, side, n in combs]
-    present, levels = _synchronous_context(freqs, rel_db, ff.shaft_hz, combs, speed_tolerance)
+    present, levels = _synchronous_context(freqs, rel_db, ff.shaft_hz, combs, speed_tolerance,
+                                           known_combs_hz)
     scores = {}
     for name, base, side, n in combs:
         found = score_family(freqs, rel_db, name, base, side, n, speed_tolerance,

@@ -237,15 +237,14 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                               min_hz=max(2 * max_env_hz, 0.0), spectrum=spectrum)
     if shaft_hz is None:
         return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
-    decisions = []
+    spectra = []
     for band in (kurt.band_hz, None):
         env, env_fs = sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
                                                      max_env_hz)
         freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
-        rel_db = det.relative_db(freqs, amp, bearing, shaft_hz)  # the speed check's too
-        decisions.append((det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
-                                           threshold_db=opt.detection_threshold_db,
-                                           rel_db=rel_db), band, (freqs, amp, rel_db)))
+        # (rel_db: the speed check's too)
+        spectra.append((band, (freqs, amp, det.relative_db(freqs, amp, bearing, shaft_hz))))
+    decisions = _detect_in_bands(spectra, bearing, shaft_hz, opt)
     decision, band, (freqs, amp, rel_db) = max(decisions, key=lambda d: _best_score(d[0]))
     result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
                        'exit_times_s': None}
@@ -268,9 +267,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
     if decision.fault_type == det.NONE and opt.off_speed_tolerance > opt.speed_tolerance:
+        known = tuple(f for f, _ in decision.synchronous)
         off = max((det.detect_fault(freqs_b, amp_b, bearing, shaft_hz, opt.off_speed_tolerance,
                                     threshold_db=opt.detection_threshold_db
-                                    + OFF_SPEED_MARGIN_DB, rel_db=rel_b)
+                                    + OFF_SPEED_MARGIN_DB, rel_db=rel_b, known_combs_hz=known)
                    for _, _, (freqs_b, amp_b, rel_b) in decisions), key=_best_score)
         if off.fault_type != det.NONE:
             return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
@@ -474,6 +474,25 @@ def _wrong_speed(check, notes, result):
                  f'shaft_hz); no fault type or size given')
     result.message = '; '.join(notes)
     return result
+
+
+def _detect_in_bands(spectra, bearing, shaft_hz, opt):
+    """
+    Detect in each ``(band, (freqs, amp, rel_db))`` spectrum: ``(decision, band, spectrum)``.
+
+    A synchronous comb present in one spectrum is the machine's: it is looked for in the
+    others too (:func:`bearing_health.detection.detect_fault`'s ``known_combs_hz``).
+    """
+    def detect(spectrum, known=()):
+        freqs, amp, rel_db = spectrum
+        return det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
+                                threshold_db=opt.detection_threshold_db, rel_db=rel_db,
+                                known_combs_hz=known)
+
+    found = [detect(spectrum) for _, spectrum in spectra]
+    known = tuple(sorted({f for d in found for f, _ in d.synchronous}))
+    return [(d if {f for f, _ in d.synchronous} == set(known) else detect(spectrum, known),
+             band, spectrum) for d, (band, spectrum) in zip(found, spectra)]
 
 
 def _best_score(detection):

@@ -209,3 +209,19 @@ def test_an_inner_race_fault_on_a_shaft_order_is_still_an_inner_race_fault(snr_d
                              threshold_db=12.0)
     assert found.fault_type == det.INNER_RACE
     assert found.fundamental_hz == pytest.approx(rate, rel=0.003)
+
+
+def test_a_weak_comb_counts_only_where_another_spectrum_of_the_record_shows_it(bearing):
+    # Shaft-order lines 7 dB over the background stand only ~3 dB over line windows at the
+    # quarter orders (the largest of 3 noise bins): not a comb by themselves, but the same
+    # machine's comb when the record's other spectrum shows it.
+    df = 0.25
+    freqs = np.arange(0.0, 1000.0, df)
+    amp = np.random.default_rng(6).rayleigh(1.0, freqs.size)
+    orders = np.rint(np.arange(1, 34) * SHAFT_HZ / df).astype(int)
+    amp[orders] = 2.6 * np.median(amp)
+    alone = det.detect_fault(freqs, amp, bearing, SHAFT_HZ)
+    assert not alone.synchronous
+    told = det.detect_fault(freqs, amp, bearing, SHAFT_HZ, known_combs_hz=(SHAFT_HZ,))
+    assert [f for f, _ in told.synchronous] == [SHAFT_HZ]
+    assert 6.0 <= told.synchronous[0][1] < 9.0

@@ -128,6 +128,33 @@ def test_a_healthy_machine_with_a_rub_is_ok_not_a_speed_warning():
     assert 'shaft-synchronous' in res.message
 
 
+def test_a_plain_outer_race_fault_is_no_shaft_synchronous_comb():
+    # Short records at 600-3600 rpm: the family bands leave 3-8 orders to count, whose median
+    # scatters by 1-2 dB. Measured over the background alone, 6 of these 80 records (9 of
+    # 200) showed a comb; over the quarter orders' null, 1 of 80 (2 of 200).
+    bearing = preset('6205')
+    fs, notes = 51200.0, []
+    for seed in range(80):
+        rng = np.random.default_rng(seed)
+        shaft_hz = float(rng.uniform(600.0, 3600.0)) / 60.0
+        period_s = 1.0 / fault_frequencies(bearing, shaft_hz).bpfo_hz
+        n = int(0.5 * fs)
+        t = np.arange(int(0.004 * fs)) / fs
+        ring = np.exp(-t * 3000.0) * np.sin(2 * math.pi * 9000.0 * t)
+        x = np.zeros(n)
+        times = 0.002 + np.cumsum(period_s * (1 + 0.01 * rng.standard_normal(
+            int(0.5 / period_s) + 2)))
+        for start in np.rint(times * fs).astype(int):
+            x[start:start + ring.size] += ring[:max(0, n - start)]
+        x += rng.normal(0, 0.9 * np.std(x) * 10 ** (-rng.uniform(0.0, 15.0) / 20.0), n)
+        res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=shaft_hz,
+                                           bearing=bearing, load_n=2000.0),
+                                 size_events=False, decide_aliasing=False)
+        if 'shaft-synchronous' in res.message:
+            notes.append(seed)
+    assert len(notes) <= 2, notes
+
+
 def test_impacts_of_another_source_give_a_reason_not_an_exception():
     # An outer-race train and a rub as strong: the located impacts are no steady train, and
     # the window before them would be empty (it raised from the FFT before).
