@@ -463,12 +463,16 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
     parts = burst.parts
     tolerance = _release_tolerance_n(release_n)
     release = entry_i + release_n
-    if abs(exit_i - release) > tolerance:
+    at_release = abs(exit_i - release) <= tolerance
+    # An arrival that opens at the de-stress onset itself is the de-stress's own
+    # high-frequency content (a short pivot at high speed is almost a step), no exit contact.
+    at_entry = parts[k][0] - entry_i <= tolerance
+    if not (at_release or at_entry):
         return k, None
     if k + 1 < len(parts) and parts[k][1] < max(part[1] for part in parts[k + 1:]):
         return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
                                        burst.kernel), None
-    return k, release + tolerance
+    return k, release + tolerance if at_release else None
 
 
 def _release_tolerance_n(release_n):

@@ -47,6 +47,23 @@ def test_synthetic_spall_is_outer_race_with_baseline_from_gap(spall):
     assert res.element_spacing_deg == pytest.approx(40.0)
 
 
+def test_a_short_pivot_at_high_speed_is_no_exit_contact():
+    # At 3583 rpm the de-stress pivot lasts 3 samples: almost a step, whose high-frequency
+    # content opens the timing band's first arrival at the entry itself. It was read as the
+    # exit (gap 3.6 of 17.9 samples, baseline 0.26 mm for 1.31 mm).
+    bearing = preset('6205')
+    fs, shaft_hz = 48000.0, 3583.0 / 60.0
+    speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
+    gap_s = 17.9 / fs
+    x, _, _ = spall_signal(fs, 1.0, fault_frequencies(bearing, shaft_hz).bpfo_hz, gap_s,
+                           2.9 / fs, snr_db=16.5, seed=69, resonance_hz=15800.0,
+                           low_mode_hz=2470.0)
+    res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=shaft_hz, load_n=2000.0,
+                                       bearing=bearing), decide_aliasing=False)
+    tolerance_mm = speed * 3.0 / fs * 1e3  # the markers' timing uncertainty, 3 samples
+    assert res.defect_size_mm_baseline == pytest.approx(speed * gap_s * 1e3, abs=tolerance_mm)
+
+
 def test_single_precision_samples_give_the_same_estimate(spall):
     # ROS messages and WAV files carry float32 samples: the same size, level and message.
     single = Recording(signal=spall.signal.astype(np.float32), fs_hz=FS, shaft_hz=SHAFT_HZ,

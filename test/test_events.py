@@ -175,6 +175,10 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
     # Released much later by the model: the early arrival is the exit contact, kept.
     assert ev._past_release(0, ev._exit_onset(burst, 0), 90.0, burst, 30.0) == (0, None)
+    # ...unless it opens at the de-stress onset itself: the de-stress's own high-frequency
+    # content (a short pivot), weaker than the exit that follows.
+    moved = ev._past_release(0, ev._exit_onset(burst, 0), 99.0, burst, 30.0)
+    assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
 
 
 def test_a_release_merged_with_the_exit_is_skipped_to_the_first_impulse_after_it():
