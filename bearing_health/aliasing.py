@@ -37,11 +37,7 @@ itself so that the unknown sensor / housing transfer function cancels to first o
    term: the quasi-static step of the stiffness change makes the short state's mode read
    low, so short gap windows reading "shorter" or short rest windows reading "longer" are
    conservative readings; with the bias, 1.1-period gap windows of shorter spalls read up
-   to 1.35 x their shift on random structures). With the event times given, a gap-window
-   reading of the longer spall under 1.5 periods (with the bias) still counts from half a
-   period when it shows more shift than that bias gives a shorter spall
-   (``BIAS_SHIFT_REACH``) and the linear-prediction reading of the same windows leans
-   'longer' too.
+   to 1.35 x their shift on random structures).
 
 **How a reading decides** (physics.md D4/D5, Rayleigh's quotient). The structure around the
 bearing (shaft bending, housing compliance, masses) takes a share of the modal strain
@@ -103,21 +99,6 @@ SHORT_FIT_CYCLES = 4.0  # periods of the slowest hypothesised mode kept per wind
 HYPOTHESIS_POINTS = 7  # fixed-mode frequencies per hypothesis across its compression range
 SHORT_FIT_TOLERANCE = 0.04  # log units, about one scan step and a half
 OWN_SHORTER_CYCLES = 2.0  # fixed-mode periods for 'shorter' with own synchronisation
-# With its bias (short gap windows, no offset term: the quasi-static step of the stiffness
-# change reads as a lower gap-state frequency, i.e. more shift) the fixed-mode fit of gap
-# windows under ``min_short_cycles`` periods reads shorter spalls at up to about 1.35 x their
-# predicted log shift (1.1-period windows on random structures), longer ones mostly at 1.5-2 x
-# (their prediction: 1.55-1.8 x on the 6205). With the event times given such a reading may
-# decide 'longer' from ``min_short_cycles_beyond_bias`` periods when it lies beyond this reach
-# of the shorter hypothesis (its range is taken to extend that far) and the linear-prediction
-# reading of the same windows clearly leans 'longer' as well: on heavy shafts (1.8-2.6 kg) a
-# few shorter spalls read 1.4-1.6 x from 0.6-1.2 periods, and linear prediction did not lean
-# 'longer' there (500 shorter and 300 longer random spalls over the wide structures at
-# 1500-3600 rpm: no wrong call added, 34 longer ones decided). Not with own synchronisation:
-# the located exit is the impact burst's onset, 0.1-1.8 ms after the first exit-corner
-# contact the event times give, so its gap windows take in the climb, and 7 of 200 such
-# shorter spalls read 1.5-1.7 x and were called longer.
-BIAS_SHIFT_REACH = 1.35
 # Shorter spalls' readings reached about 1.35 x their predicted log shift on random structures
 # (state-mean model error, mode coupling), longer ones 0.56 x (a pedestal mode below the shaft
 # mode): with a longer hypothesis predicting less than this x the shorter's shift the two
@@ -164,10 +145,6 @@ class AliasingOptions:
         The same for a fixed-mode reading that leans against the fit's bias in windows under
         a period (the quasi-static step lowers the short state's fitted frequency): short gap
         windows reading the shorter spall, short rest windows the longer one.
-    min_short_cycles_beyond_bias : float
-        The same for a gap-window reading of the longer spall (with the bias) under
-        ``min_short_cycles``, event times given: it counts from here when it lies beyond
-        ``BIAS_SHIFT_REACH`` x the shorter spall's shift and linear prediction leans 'longer'.
     min_short_t : float
         Least block t value of that fit's log residual ratio for it to count.
     compression_range : (float, float)
@@ -202,7 +179,6 @@ class AliasingOptions:
     model_spread: float = 0.05
     min_short_cycles: float = 1.5
     min_short_cycles_against_bias: float = 0.5
-    min_short_cycles_beyond_bias: float = 0.5
     min_short_t: float = 3.0
     compression_range: tuple = (0.75, 1.05)
     ratio_sd_floor: float = 0.02
@@ -227,8 +203,6 @@ class AliasingOptions:
         require_range('model_spread', self.model_spread, 0.0, 2.0)
         require_range('min_short_cycles', self.min_short_cycles, 0.2, 20.0)
         require_range('min_short_cycles_against_bias', self.min_short_cycles_against_bias, 0.2,
-                      20.0)
-        require_range('min_short_cycles_beyond_bias', self.min_short_cycles_beyond_bias, 0.2,
                       20.0)
         require_range('min_short_t', self.min_short_t, 0.0, 1e3)
         c_lo, c_hi = (float(v) for v in self.compression_range)
@@ -894,13 +868,10 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
 def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, dampings,
                            log_ratios, options, pivot_s, margin_s, evidence):
     """
-    Return ``((free log ratio, its sd, against_bias, reach) or None, note)``: short windows.
+    Return ``((free log ratio, its sd, against_bias) or None, note)`` of the short windows.
 
     ``against_bias``: the reading leans against the fit's bias (short gap windows reading the
-    shorter spall, short rest windows the longer one). The tuple has a fourth element, the
-    reach of the shorter hypothesis's range (``BIAS_SHIFT_REACH``, None: the compression
-    range's own) for a gap-window reading of the longer spall under ``min_short_cycles``
-    with the event times given (``margin_s`` 0).
+    shorter spall, short rest windows the longer one).
 
     The long-state mode frequency is the long windows' spectral peak within -20 / +25 % of the
     linear-prediction mode. Gates (any failing gives None with the note): the periods in the
@@ -950,18 +921,9 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     cycles = found['short_window_cycles']
     against_bias = (free > mid) if gap_is_short else (free < mid)
     limit = _short_window_cycle_limit(against_bias, free > mid, margin_s > 0.0, options)
-    reach = None
     if cycles < limit:
-        if not (gap_is_short and not against_bias and margin_s == 0.0
-                and cycles >= options.min_short_cycles_beyond_bias):
-            return None, f'{text}: under {limit:g} cycles' + (
-                ' (own synchronisation)' if limit == OWN_SHORTER_CYCLES else '')
-        # Short gap windows reading the longer spall, with the fit's bias, event times given:
-        # they decide only beyond the shift that bias gives a shorter spall (the vote's
-        # shorter range reaches BIAS_SHIFT_REACH x its prediction) and with a linear-prediction
-        # lean the same way (_combine_readings).
-        reach = BIAS_SHIFT_REACH
-        text = f'{text} (under {limit:g} cycles: shorter range to {reach:g} x its shift)'
+        return None, f'{text}: under {limit:g} cycles' + (
+            ' (own synchronisation)' if limit == OWN_SHORTER_CYCLES else '')
     if found['short_window_explained'] < 0.5:
         return None, f'{text}: the mode explains under half of the windows energy'
     if not found['short_window_blocks_agree'] or abs(found['short_window_t']) < \
@@ -971,7 +933,7 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
     # The residual comparison and the free best fit must agree on the side.
     if (free < mid) != (found['short_window_log_residual_ratio'] > 0.0):
         return None, f'{text}: the free fit and the hypothesis residuals disagree'
-    return (free, found['short_window_ratio_log_sd'], against_bias, reach), text
+    return (free, found['short_window_ratio_log_sd'], against_bias), text
 
 
 class Vote(NamedTuple):
@@ -1104,26 +1066,19 @@ def _clear_lean(reading, log_ratios, sd, options):
 
 def _fixed_fit_vote(free, lp_vote, log_ratios, options):
     """
-    Return the :func:`_range_vote` of the fixed-mode fit's reading.
+    Return the :func:`_range_vote` of the fixed-mode fit's ``(log ratio, sd)`` reading.
 
-    ``free`` is ``(log ratio, sd, against_bias, reach)`` (:func:`_short_window_decision`). Its
-    scatter is the one measured over the blocks of passes, at least the scan's resolution; a
-    ``reach`` (not None) replaces the top of the compression range for the shorter hypothesis
-    (:data:`BIAS_SHIFT_REACH`), and the reading may then only decide 'longer'. Between the two
-    predictions only the one-sided compression bound (no more shift than the shorter spall
-    gives) would exclude the shorter spall, and the fixed-mode fit (fixed anchor frequency and
-    damping, no offset) can read more shift than the bearing gives: there it decides nothing
-    when no linear-prediction reading checks it, nor when that reading lies between closely
-    spaced predictions (the compressed longer range reaching into the shorter's, the nu209).
+    Its scatter is the one measured over the blocks of passes, at least the scan's
+    resolution. Between the two predictions only the one-sided compression bound (no more
+    shift than the shorter spall gives) would exclude the shorter spall, and the fixed-mode
+    fit (fixed anchor frequency and damping, no offset) can read more shift than the bearing
+    gives: there it decides nothing when no linear-prediction reading checks it, nor when
+    that reading lies between closely spaced predictions (the compressed longer range
+    reaching into the shorter's, the nu209).
     """
     sd = max(0.5 * SHORT_FIT_TOLERANCE, free[1])
+    vote = _range_vote(free[0], log_ratios, sd, options)
     c_lo, c_hi = options.compression_range
-    reach = free[3] if len(free) > 3 else None
-    vote = _range_vote(free[0], log_ratios, sd, options if reach is None else
-                       replace(options, compression_range=(c_lo, max(c_hi, reach))))
-    if reach is not None and vote.score is not None and vote.score > 0.0:
-        # A reading with the bias under min_short_cycles never decides 'shorter'.
-        return Vote(None, vote.lean, 'the biased short windows read the shorter spall')
     overlap = c_lo * log_ratios[1] > c_hi * log_ratios[0]
     lp_between = overlap and lp_vote is not None and lp_vote.between
     # A linear-prediction reading that neither decides nor leans checks nothing either.
@@ -1140,9 +1095,8 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     Return ``(score or None, source, note)`` from the two readings of the frequency ratio.
 
     ``lp_vote`` is the linear-prediction :class:`Vote` (:func:`_range_vote`) or None, ``free`` the
-    fixed-mode fit's (log ratio, sd, against_bias, reach) or None (with a reach it decides only
-    when ``lp_vote`` leans 'longer'). Either may decide; if the two lean to opposite sides
-    nothing is decided; when both decide the clearer one gives the
+    fixed-mode fit's (log ratio, sd, against_bias) or None. Either may decide; if the two
+    lean to opposite sides nothing is decided; when both decide the clearer one gives the
     score (they are two reads of one quantity, not independent evidence); the fixed-mode fit
     does not decide from between the two predictions unchecked (:func:`_fixed_fit_vote`).
     ``need_support``: the linear-prediction windows were too short to decide, so a decision
@@ -1175,11 +1129,6 @@ def _combine_readings(lp_vote, free, short_note, lp_note, log_ratios, options,
     if need_support and not against and not (lp_vote is not None and lp_vote.lean != 0.0):
         return None, 'none', (f'{note}; the too-short linear-prediction reading does not '
                               f'clearly lean the same way')
-    lp_leans_longer = lp_vote is not None and lp_vote.lean < 0.0
-    if free is not None and len(free) > 3 and free[3] is not None and not lp_leans_longer:
-        # A biased reading under min_short_cycles (BIAS_SHIFT_REACH) decides only with a
-        # linear-prediction reading of the same windows leaning 'longer' too.
-        return None, 'none', (f'{note}; no linear-prediction reading leans the same way')
     best = max(decided, key=lambda v: abs(v[1].score))
     source = best[0] if len(decided) == 1 else f'{best[0]} (both readings agree)'
     return best[1].score, source, note

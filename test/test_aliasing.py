@@ -8,8 +8,7 @@ from bearing_health.aliasing import (_band_sos, _burst_rise, _checked_lp_vote,
                                      _filtfilt, _low_band, _orders_disagree, _range_vote,
                                      _same_mode,
                                      _short_window_cycle_limit,
-                                     AliasingDecision, AliasingOptions, BIAS_SHIFT_REACH,
-                                     decide_aliasing,
+                                     AliasingDecision, AliasingOptions, decide_aliasing,
                                      MIN_LONG_SHORT_SHIFT, MODE_AGREEMENT, OWN_SHORTER_CYCLES,
                                      predicted_frequency_ratios, Vote)
 from bearing_health.bearing import cage_speed_rad_s, preset
@@ -166,7 +165,7 @@ def test_too_short_windows_are_undetermined(cases):
     # Asking for more periods of the mode than the gap holds, for linear prediction and for
     # the fixed-mode fit alike, must give None, not a guess (the one-sided burst switched off).
     decision = cases['long'].decide(min_cycles=19.0, max_cycles=40.0, min_short_cycles=19.0,
-                                    min_short_cycles_beyond_bias=19.0, burst_threshold=1e6)
+                                    burst_threshold=1e6)
     assert decision.beyond_one_spacing is None
     assert 'too short' in decision.reason
 
@@ -187,17 +186,10 @@ def test_short_windows_are_decided_by_the_fixed_mode_fit(length_deg, rpm, load_n
     assert decision.confidence >= 0.75
     # Just above the reading's cycles only a reading against the fit's bias (the shorter spall
     # from short gap windows) still decides; one with the bias needs min_short_cycles (1.5:
-    # with the bias, 1.1-period gap windows of shorter spalls read 1.35 x their shift), or
-    # min_short_cycles_beyond_bias when it reads more shift than BIAS_SHIFT_REACH x the
-    # shorter prediction and linear prediction leans 'longer' too (event times given).
-    above = ev['short_window_cycles'] + 0.05
-    raised = case.decide(burst_threshold=1e6, min_short_cycles=above,
-                         min_short_cycles_beyond_bias=above)
+    # with the bias, 1.1-period gap windows of shorter spalls read 1.35 x their shift).
+    raised = case.decide(burst_threshold=1e6,
+                         min_short_cycles=ev['short_window_cycles'] + 0.05)
     assert raised.beyond_one_spacing is (None if expected else False), raised.reason
-    beyond = case.decide(burst_threshold=1e6, min_short_cycles=above)
-    assert beyond.beyond_one_spacing is expected, beyond.reason
-    if expected:
-        assert f'shorter range to {BIAS_SHIFT_REACH:g} x' in beyond.reason
     # The freely fitted ratio sits nearer the true hypothesis's prediction.
     free = math.log(ev['short_window_ratio_measured'])
     near_long = abs(free - math.log(ev['freq_ratio_long'])) < abs(
@@ -333,29 +325,6 @@ def test_fixed_mode_fit_alone_needs_the_full_predicted_shift():
     # Against the bias but between the predictions: unchecked, so it decides nothing.
     inside = (math.log(0.71), 0.002, True)
     assert _combine_readings(no_lean, inside, 'fit', '', wide, opt, need_support=True)[0] is None
-
-
-def test_a_biased_gap_reading_decides_longer_only_beyond_the_reach():
-    # Gap windows under min_short_cycles reading the longer spall (with the fit's bias): the
-    # shorter hypothesis's range reaches BIAS_SHIFT_REACH x its shift, and linear prediction
-    # must lean 'longer' too; such a reading never decides 'shorter'.
-    opt = AliasingOptions()
-    wide = (math.log(0.80), math.log(0.69))
-    lp_long, no_lean = Vote(None, -1.0, 'too short'), Vote(None, 0.0, 'too short')
-    inside = (0.95 * BIAS_SHIFT_REACH * wide[0], 0.002, False)
-    assert _combine_readings(lp_long, inside + (None,), 'fit', '', wide, opt,
-                             need_support=True)[0] < 0.0
-    assert _combine_readings(lp_long, inside + (BIAS_SHIFT_REACH,), 'fit', '', wide, opt,
-                             need_support=True)[0] is None
-    beyond = (math.log(0.68), 0.002, False, BIAS_SHIFT_REACH)
-    assert _combine_readings(lp_long, beyond, 'fit', '', wide, opt, need_support=True)[0] < 0.0
-    assert _combine_readings(no_lean, beyond, 'fit', '', wide, opt, need_support=True)[0] is None
-    assert _combine_readings(None, beyond, 'fit', '', wide, opt)[0] is None
-    # Predictions further apart than the reach's shorter range: a reading there leans short
-    # but decides nothing.
-    far = (math.log(0.90), math.log(0.60))
-    low = (1.2 * far[0], 0.002, False, BIAS_SHIFT_REACH)
-    assert _combine_readings(Vote(None, 1.0, ''), low, 'fit', '', far, opt)[0] is None
 
 
 @pytest.mark.parametrize('against, shorter, own, limit', [
