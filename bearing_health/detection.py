@@ -289,7 +289,7 @@ def score_family(freqs, rel_db, fault_type, base_hz, sideband_hz, n_harmonics, t
     return FamilyScore(fault_type, value, base_hz * scale, float(scale), heights, sidebands)
 
 
-def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance, known_spacings_hz=()):
+def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance, known_combs_hz=()):
     """
     Return the present shaft-synchronous combs and their per-bin heights (None: none).
 
@@ -298,8 +298,8 @@ def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance, known_spacin
     not counted in a synchronous comb's height (:func:`synchronous_combs`). A comb counts when
     it stands :data:`SYNCHRONOUS_PRESENT_DB` over the quarter orders' null (and over the
     background) and its spacing spans :data:`MIN_SYNCHRONOUS_SPACING_WINDOWS` line windows.
-    A comb of ``known_spacings_hz`` (present in another spectrum of the record) counts when it
-    stands that far over the background alone.
+    A comb of ``known_combs_hz`` (spacings present in another spectrum of the record) counts
+    when it stands that far over the background alone.
     """
     window_hz = 3.0 * (freqs[1] - freqs[0])  # a line's window (score_family's, 3 bins)
     bands = [((h * base + offset) * (1 - tolerance) - window_hz,
@@ -309,7 +309,7 @@ def _synchronous_context(freqs, rel_db, shaft_hz, combs, tolerance, known_spacin
     top_hz = min(freqs[-1], max(n * base * (1 + tolerance) + side for _, base, side, n in combs))
     present = tuple((f, h) for f, h, null in synchronous_combs(freqs, rel_db, shaft_hz, top_hz,
                                                                bands)
-                    if h - (0.0 if f in known_spacings_hz else max(null, 0.0))
+                    if h - (0.0 if f in known_combs_hz else max(null, 0.0))
                     >= SYNCHRONOUS_PRESENT_DB
                     and f >= MIN_SYNCHRONOUS_SPACING_WINDOWS * window_hz)
     if not present:

@@ -268,10 +268,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         return _wrong_speed(wrong_speed, notes, result)
     if decision.fault_type == det.NONE and opt.off_speed_tolerance > opt.speed_tolerance:
         known = tuple(f for f, _ in decision.synchronous)
-        off = max((det.detect_fault(freqs_b, amp_b, bearing, shaft_hz, opt.off_speed_tolerance,
-                                    threshold_db=opt.detection_threshold_db
-                                    + OFF_SPEED_MARGIN_DB, rel_db=rel_b, known_combs_hz=known)
-                   for _, _, (freqs_b, amp_b, rel_b) in decisions), key=_best_score)
+        off = max((_detect(spectrum_b, bearing, shaft_hz, opt.off_speed_tolerance,
+                           opt.detection_threshold_db + OFF_SPEED_MARGIN_DB, known)
+                   for _, _, spectrum_b in decisions), key=_best_score)
         if off.fault_type != det.NONE:
             return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
     if decision.fault_type != det.OUTER_RACE:
@@ -484,15 +483,20 @@ def _detect_in_bands(spectra, bearing, shaft_hz, opt):
     others too (:func:`bearing_health.detection.detect_fault`'s ``known_combs_hz``).
     """
     def detect(spectrum, known=()):
-        freqs, amp, rel_db = spectrum
-        return det.detect_fault(freqs, amp, bearing, shaft_hz, opt.speed_tolerance,
-                                threshold_db=opt.detection_threshold_db, rel_db=rel_db,
-                                known_combs_hz=known)
+        return _detect(spectrum, bearing, shaft_hz, opt.speed_tolerance,
+                       opt.detection_threshold_db, known)
 
     found = [detect(spectrum) for _, spectrum in spectra]
     known = tuple(sorted({f for d in found for f, _ in d.synchronous}))
     return [(d if {f for f, _ in d.synchronous} == set(known) else detect(spectrum, known),
              band, spectrum) for d, (band, spectrum) in zip(found, spectra)]
+
+
+def _detect(spectrum, bearing, shaft_hz, tolerance, threshold_db, known_combs_hz=()):
+    """Return :func:`bearing_health.detection.detect_fault` of a ``(freqs, amp, rel_db)``."""
+    freqs, amp, rel_db = spectrum
+    return det.detect_fault(freqs, amp, bearing, shaft_hz, tolerance, threshold_db=threshold_db,
+                            rel_db=rel_db, known_combs_hz=known_combs_hz)
 
 
 def _best_score(detection):
