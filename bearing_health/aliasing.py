@@ -58,6 +58,19 @@ about 0.86 / 0.82, 1.33 x) therefore decide only from the rest-window burst. The
 readings must not lean to opposite sides; the linear-prediction reading counts only when its
 mode is the spectral peak of the long windows (within 8 %).
 
+4. **Which exit the entry keeps time with** (physics.md A4, slip as each element's own
+   jitter; :mod:`bearing_health.element_jitter`). Averaged over passes aligned on the exit
+   that follows it, the window before the exit adds up coherently when its entry is the own
+   element's (a shorter spall); a longer spall's entry there is the next element's, coherent
+   when aligned on the next exit and smeared by two elements' relative jitter on this one.
+   It is one-sided, like the burst: the next exit's alignment 1.5 dB
+   (``element_jitter.LONGER_DB``) over the own, over the previous exit's and over the one
+   after the next's, well above noise, says "beyond" (in 928 simulated shorter spalls, with
+   the events given or located here, it never did; the reverse was seen in longer spalls
+   just over one spacing, whose entry lies in the exiting element's approach to the exit
+   corner). A timing jitter common to all elements (a varying cage speed) cannot give it
+   either: the own exit is always the nearer in time.
+
 The decision is ``None`` (undetermined) with a reason whenever the evidence is weak: too few
 passes, stiffness windows under one period of the mode, no stiffness modulation seen,
 readings between the hypotheses or disagreeing, a fitted mode that explains under half the
@@ -73,11 +86,12 @@ from typing import NamedTuple
 from bearing_health import sizing
 from bearing_health.bearing import BearingGeometry, cage_speed_rad_s, fault_frequencies
 from bearing_health.defect import OuterRaceDefect
+from bearing_health.element_jitter import entry_alignment, LONGER_DB
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
 from bearing_health.signal import (check_signal, hann_window, RING_DOWN_FACTOR,
-                                   squared_envelope_rfft)
+                                   squared_envelope_rfft, whiten)
 import numba
 import numpy as np
 from scipy import fft as sp_fft
@@ -165,6 +179,9 @@ class AliasingOptions:
         of the two alignments is read, which raises the false-alarm rate a little).
     min_confidence : float
         Below this the decision is ``None``.
+    element_jitter : bool
+        Hear which exit the entry keeps time with (feature 4; False: the other features
+        alone).
 
     """
 
@@ -185,6 +202,7 @@ class AliasingOptions:
     impact_band_hz: tuple = None
     burst_threshold: float = 2.5
     min_confidence: float = 0.75
+    element_jitter: bool = True
 
     def __post_init__(self):
         lo, hi = (float(v) for v in self.mode_band_hz)
@@ -1294,7 +1312,7 @@ def _options(options):
 
 
 def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exit_times_s=None,
-                    entry_times_s=None, deflections=None, **options):
+                    entry_times_s=None, deflections=None, whitened=None, **options):
     """
     Decide whether an outer-race spall is longer than one element spacing (physics.md D5).
 
@@ -1319,6 +1337,9 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     deflections : OperatingDeflections, optional
         :func:`bearing_health.sizing.operating_deflections` at ``load_n`` and the option
         ``defect_centre_angle_rad``, when the caller has them (computed when None).
+    whitened : numpy.ndarray, optional
+        The pre-whitened ``signal`` (AR residual), when the caller has it (computed when
+        None).
     **options
         Fields of :class:`AliasingOptions` (or ``options=AliasingOptions(...)``).
 
@@ -1409,6 +1430,18 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         burst = None
     evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]
     evidence['rest_burst_threshold'] = opt.burst_threshold if burst is None else burst[1]
+
+    # Feature 4: the exit that the entry keeps time with (one-sided evidence for "beyond").
+    jitter = None
+    if opt.element_jitter:
+        if whitened is None:
+            whitened, _ = whiten(x)
+        jitter = entry_alignment(whitened, fs_hz, exit_times_s, gap_s,
+                                 guard_s + 0.05 * period_s, exit_guard_s)
+    if jitter is not None:
+        evidence['entry_own_over_next_exit_db'] = jitter.contrast_db
+        evidence['entry_others_over_next_exit_db'] = jitter.control_db
+        evidence['entry_coherence_next_exit'] = jitter.coherence_next
 
     # Feature 1: frequency ratio of the shaft-on-bearing mode, gap vs rest.
     y, fd, fine = _low_band(x, fs_hz, opt.mode_band_hz)
@@ -1523,6 +1556,13 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             freq_score, source, freq_note = _combine_readings(
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
 
+    if jitter is not None and jitter.keeps_time_with_next:
+        evidence['decided_by'] = 'element jitter'
+        text = (f"the entry keeps time with the next element's exit "
+                f'({-jitter.contrast_db:.1f} dB more coherent aligned on it than on the exit '
+                f'that follows it): an element enters before the one in the spall leaves')
+        return AliasingDecision(True, _logistic(-jitter.contrast_db / LONGER_DB + 1.0), evidence,
+                                text + (f'; {freq_note}' if freq_note else ''))
     burst_fires = burst is not None and burst[0] >= burst[1]
     # A shaft-mode ratio with no more shift than the shorter spall predicts is beyond what a
     # longer one allows (it would need the structure to take over 1 - lr_s / lr_l of the

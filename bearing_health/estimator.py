@@ -339,7 +339,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         if depth is not None:
             known['defect_depth_m'] = depth
         aliasing, alias_note, alias_evidence = _aliasing(x, fs, bearing, shaft_eff, load_n,
-                                                         events, known, defl)
+                                                         events, known, defl, whitened)
         result.extra['aliasing_evidence'] = {k: v for k, v in alias_evidence.items()
                                              if isinstance(v, (bool, int, float, str))}
     else:
@@ -563,7 +563,7 @@ def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, res
     return result
 
 
-def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known, deflections=None):
+def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known, deflections=None, whitened=None):
     """
     Return ``((beyond_one_spacing, confidence), note, evidence)``: the one-spacing decision.
 
@@ -571,14 +571,15 @@ def _aliasing(x, fs, bearing, shaft_hz, load_n, events, known, deflections=None)
     decide, the defect is taken as within one spacing (timing alone cannot tell), the message
     says so and gives the size it would have if longer. ``known``: spall depth and position
     when the user gives them (the stiffness predictions depend on both); ``deflections``: the
-    operating deflections at that load and position (reuse).
+    operating deflections at that load and position, ``whitened`` the pre-whitened ``x``
+    (reuse).
     """
     gap_angle = cage_speed_rad_s(bearing, shaft_hz) * events.gap_s
     try:
         decision = decide_aliasing(x, fs, bearing, shaft_hz, load_n, gap_angle,
                                    exit_times_s=events.exit_times_s,
                                    entry_times_s=events.entry_times_s,
-                                   deflections=deflections, **known)
+                                   deflections=deflections, whitened=whitened, **known)
     except BearingHealthError as error:
         return ((False, float('nan')), f'one-spacing decision failed ({error}): within one '
                 'spacing assumed', {'decided': False})

@@ -35,6 +35,7 @@ import math
 from typing import NamedTuple
 
 from bearing_health import signal as sig
+from bearing_health.element_jitter import entry_alignment
 from bearing_health.errors import SignalError
 import numpy as np
 from scipy import fft as sp_fft
@@ -726,6 +727,27 @@ def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, 
         return None
 
 
+def _check_fallback_entry(mean_spec, entry_i, coherent_args, stop, opt):
+    """
+    Raise :class:`SignalError` unless a de-stress excursion follows a low-band entry reading.
+
+    The fallback when the coherent mean shows no entry of its own: without such an excursion
+    after the reading the gap is not resolved (a short spall at high speed whose de-stress
+    and exit merge). ``coherent_args`` as for :func:`_coherent_entry_of`.
+    """
+    mean_n, margin_n, size, fs_hz, low_hz, start, _, pivot_s, _ = coherent_args
+    pivot_n = max(1, int(round(pivot_s * fs_hz)))
+    y, sigma = _entry_trace(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz, low_hz,
+                            start, stop, pivot_n, opt.coherent_floor_share)
+    e0 = max(int(math.floor(entry_i)), 0)
+    near = np.abs(y[e0:min(stop, e0 + 2 * pivot_n + 2)])
+    if not near.size or near.max() < opt.coherent_entry_level * sigma:
+        raise SignalError('no de-stress follows the entry reading before the exit: the '
+                          f'entry-to-exit gap is not resolved at {fs_hz:g} Hz (a short spall '
+                          'at high speed, or one outside the load zone, where the element '
+                          'carries little load)')
+
+
 def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):
     """
     Whether the timing-band ensemble holds an impact at an entry reading ``at`` (index).
@@ -975,53 +997,84 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     exit_k = _past_sidelobes(ens_hi, burst.parts, i_peak, burst.kernel)
     exit_i = _exit_onset(burst, exit_k)
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
-    rows_lo = lo_c[grid]
-    ens_lo = rows_lo.mean(axis=0)
-    p_lo = np.abs(ens_lo) ** 2
     guard_n = max(1, int(round(0.5 / entry_band[1] * fs_hz)))
     stop = int(math.floor(exit_i)) - guard_n
     if stop - start < 8:
         raise SignalError('entry and exit events overlap: the defect is too short for the '
                           'sample rate to time')
-    entry_i, entry_snr = _locate_entry(p_lo, start, stop, exit_i, n, fs_hz, entry_band,
-                                       pivot_s, opt)
-    if opt.coherent:
-        # The de-stress onset from the coherent mean of the aligned passes, where the noise
-        # has fallen by their number (the low-band reading above remains the gate that an
-        # entry stands out, and the fallback).
-        margin_n = max(16, int(0.25 * period_n))
-        means, mean_n = coherent_mean_spectrum(
-            w, idx0, delays, pre_n + margin_n, post_n + 1 + margin_n,
-            parts=(slice(None), slice(0, None, 2), slice(1, None, 2)))
-        coherent_args = (mean_n, margin_n, offsets.size, fs_hz, entry_band[0], start,
-                         int(math.floor(exit_i)) - 1, pivot_s, opt)
-        coherent = _coherent_entry_of(means[0], *coherent_args)
-        if coherent is None:
-            # Fallback to the low-band entry, provided a de-stress excursion does follow it in
-            # the coherent mean (else the gap is not resolved: a short spall at high speed
-            # whose de-stress and exit merge).
-            pivot_n = max(1, int(round(pivot_s * fs_hz)))
-            y, sigma = _entry_trace(means[0], mean_n, slice(margin_n, margin_n + offsets.size),
-                                    fs_hz, entry_band[0], start, stop, pivot_n,
-                                    opt.coherent_floor_share)
-            e0 = max(int(math.floor(entry_i)), 0)
-            near = np.abs(y[e0:min(stop, e0 + 2 * pivot_n + 2)])
-            if not near.size or near.max() < opt.coherent_entry_level * sigma:
-                raise SignalError('no de-stress follows the entry reading before the exit: '
-                                  'the entry-to-exit gap is not resolved at '
-                                  f'{fs_hz:g} Hz (a short spall at high speed, or one outside '
-                                  'the load zone, where the element carries little load)')
-        entry_i = coherent if coherent is not None else entry_i
-    if entry_i < _ring_down_end(p_lo, start, stop,
-                                max(8, int(0.5 * fs_hz / entry_band[0]))):
-        raise SignalError("the entry reading lies in the previous pass's exit ring-down: the "
-                          'entry-to-exit gap is not resolved (a short spall whose de-stress '
-                          'merges with its exit)')
+    margin_n = max(16, int(0.25 * period_n))
+    coherent_args = (pre_n + post_n + 1 + 2 * margin_n, margin_n, offsets.size, fs_hz,
+                     entry_band[0], start, int(math.floor(exit_i)) - 1, pivot_s, opt)
+
+    def read_entry(idx, idx_delays):
+        """Read the entry in the ensembles of passes ``idx`` (sub-sample ``idx_delays``)."""
+        rows = lo_c[idx[:, None] + offsets[None, :]]
+        mean_lo = rows.mean(axis=0)
+        power_lo = np.abs(mean_lo) ** 2
+        at, snr = _locate_entry(power_lo, start, stop, exit_i, n, fs_hz, entry_band, pivot_s,
+                                opt)
+        parts = None
+        if opt.coherent:
+            # The de-stress onset from the coherent mean of the aligned passes, where the
+            # noise has fallen by their number (the low-band reading above remains the gate
+            # that an entry stands out, and the fallback).
+            parts, _ = coherent_mean_spectrum(
+                w, idx, idx_delays, pre_n + margin_n, post_n + 1 + margin_n,
+                parts=(slice(None), slice(0, None, 2), slice(1, None, 2)))
+            coherent = _coherent_entry_of(parts[0], *coherent_args)
+            if coherent is None:
+                _check_fallback_entry(parts[0], at, coherent_args, stop, opt)
+            at = coherent if coherent is not None else at
+        if at < _ring_down_end(power_lo, start, stop,
+                               max(8, int(0.5 * fs_hz / entry_band[0]))):
+            raise SignalError("the entry reading lies in the previous pass's exit ring-down: "
+                              'the entry-to-exit gap is not resolved (a short spall whose '
+                              'de-stress merges with its exit)')
+        if pivot_n >= 3 and _impact_at(burst, at, pivot_n, level_hi, start,
+                                       exit_i - quiet_n):
+            raise SignalError('the entry reading is an impact in the timing band, not a '
+                              'de-stress: the entry is not resolved (at light load a first '
+                              'exit touch can stand out more than the de-stress)')
+        return at, snr, rows, mean_lo, power_lo, parts
+
     pivot_n = int(round(pivot_s * fs_hz))
-    if pivot_n >= 3 and _impact_at(burst, entry_i, pivot_n, level_hi, start, exit_i - quiet_n):
-        raise SignalError('the entry reading is an impact in the timing band, not a de-stress: '
-                          'the entry is not resolved (at light load a first exit touch can '
-                          'stand out more than the de-stress)')
+
+    def keeps_time_with_next(at):
+        """Tell whether the window before the exits keeps time with the next exit."""
+        gap_s = (exit_i - at) / fs_hz
+        jitter = entry_alignment(w, fs_hz, (idx0 + offsets[0] + exit_i + delays) / fs_hz,
+                                 gap_s, pivot_s + 0.05 * interval_n / fs_hz,
+                                 min(2.0 * pivot_s, 0.5 * gap_s))
+        return jitter is not None and jitter.keeps_time_with_next
+
+    entry_idx, entry_delays, aligned_on_next = idx0, delays, False
+    own_error = None
+    try:
+        reading = read_entry(idx0, delays)
+    except SignalError as error:
+        reading, own_error = None, error
+    if reading is None or keeps_time_with_next(reading[0]):
+        # A spall longer than one element spacing: the entry before exit k is element k + 1's,
+        # which keeps time with the NEXT exit (physics.md A4, each element's own slip jitter;
+        # bearing_health.element_jitter); aligned on exit k two elements' jitter smears it.
+        step_n = int(round(interval_n))
+        has_next = np.flatnonzero((np.abs(np.diff(idx0) - interval_n) < 0.3 * interval_n)
+                                  & (idx0[1:] - step_n - pre_n >= 0)
+                                  & (idx0[1:] - step_n + post_n < n))
+        next_reading = None
+        if opt.coherent and has_next.size >= opt.min_passes:
+            next_idx, next_delays = idx0[has_next + 1] - step_n, delays[has_next + 1]
+            try:
+                next_reading = read_entry(next_idx, next_delays)
+            except SignalError:
+                pass
+        if next_reading is not None and keeps_time_with_next(next_reading[0]):
+            reading, aligned_on_next = next_reading, True
+            entry_idx, entry_delays = next_idx, next_delays
+            idx0, delays, grid = idx0[has_next], delays[has_next], grid[has_next]
+        elif reading is None:
+            raise own_error
+    entry_i, entry_snr, rows_lo, ens_lo, p_lo, means = reading
     landing_i = None
     if opt.release_s:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
@@ -1066,8 +1119,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         if complex_rows:
             good = corr[np.arange(best.size), best] > 0.0
     exits = (idx0 + exit_shift_n + exit_lag) / fs_hz
-    entries = np.where(good, (idx0 + offsets[0] + entry_i + entry_lag) / fs_hz, np.nan)
-    gaps = (exits - entries)[good]
+    entries = np.where(good, (entry_idx + offsets[0] + entry_i + entry_lag) / fs_hz, np.nan)
+    # Each entry's gap to the exit it keeps time with (the next one, a period on, when the
+    # entry was read aligned on it), less the alignment's step: its scatter is one element's.
+    own_exits = exits if not aligned_on_next else (
+        (entry_idx + exit_shift_n + entry_delays) / fs_hz)
+    gaps = (own_exits - entries)[good]
     if gaps.size < opt.min_passes:
         raise SignalError(f'only {gaps.size} passes with a usable entry event: need at least '
                           f'{opt.min_passes}')
@@ -1104,6 +1161,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                      'consistent': bool(half_disagreement_n <= max(3.0,
                                                                    0.15 * ensemble_gap_n)),
                      'ensemble_offsets_s': offsets / fs_hz,
+                     'entry_aligned_on_next_exit': aligned_on_next,
                      'exit_offset_s': exit_shift_n / fs_hz,
                      'impact_snr_db': float(10 * math.log10(np.median(strengths)
                                                             / (e_hi_median + 1e-300)))})

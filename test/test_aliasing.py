@@ -165,7 +165,7 @@ def test_too_short_windows_are_undetermined(cases):
     # Asking for more periods of the mode than the gap holds, for linear prediction and for
     # the fixed-mode fit alike, must give None, not a guess (the one-sided burst switched off).
     decision = cases['long'].decide(min_cycles=19.0, max_cycles=40.0, min_short_cycles=19.0,
-                                    burst_threshold=1e6)
+                                    burst_threshold=1e6, element_jitter=False)
     assert decision.beyond_one_spacing is None
     assert 'too short' in decision.reason
 
@@ -476,7 +476,7 @@ def test_a_burst_against_a_ratio_with_no_more_shift_than_the_shorter_spall_decid
     monkeypatch.setattr(aliasing_module, '_frequency_ratio',
                         lambda *args, **kw: (0.95, 2000.0, 1900.0, [0.95], [0.95] * 5,
                                              [0.05, 0.05]))
-    decision = case.decide()
+    decision = case.decide(element_jitter=False)  # (the entry's timing, alone, says longer)
     assert decision.beyond_one_spacing is None
     assert 'no more shift than the shorter spall' in decision.reason
 
@@ -531,6 +531,6 @@ def test_a_ratio_whose_model_orders_span_both_hypotheses_decides_nothing(cases, 
         return ratio, f_rest, f_gap, [0.95, ratio, 0.6] + list(orders[2:]), blocks, dampings
 
     monkeypatch.setattr(aliasing_module, '_frequency_ratio', spanning)
-    decision = case.decide()
+    decision = case.decide(element_jitter=False)
     assert decision.beyond_one_spacing is None
     assert decision.evidence['model_orders_disagree'] == 1.0
