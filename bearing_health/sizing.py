@@ -36,6 +36,9 @@ ENTRY_MARKERS = ('completion', 'onset')
 # free-flight drop of a long spall's element can be stopped by the floor (A3), which timing
 # does not see; an early spall is about 0.1 mm deep.
 SHALLOW_FLOOR_M = 1e-4
+# Deepest floor the unaliased (longer than one spacing) size allows for when the depth is not
+# given: a deep spall, about 1 mm (the one-spacing decision's default depth).
+DEEP_FLOOR_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -434,7 +437,9 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     corrected size's sensitivity to the gap (large for short spalls, where the correction
     grows with the gap), and the change of the correction when the deflections and the shaft
     mass are off by +-``model_fraction``, and, when ``depth_m`` is None, half the change when
-    a :data:`SHALLOW_FLOOR_M` floor stops the element's drop. ``exit_delay_s``
+    a :data:`SHALLOW_FLOOR_M` floor stops the element's drop (for the unaliased size, landed
+    on a floor between that and :data:`DEEP_FLOOR_M`). ``uncertainty_m`` is the reported
+    size's (the unaliased one's when ``aliasing`` says beyond). ``exit_delay_s``
     (:func:`exit_burst_delay_s`) is taken off the gap for the corrected sizes: the path model
     predicts the first contact.
 
@@ -457,8 +462,17 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
     corr_m, corr = corrected_size_m(bearing, gap_s, shaft_hz, deflections, *args,
                                     shaft_mass_kg=shaft_mass_kg)
     spacing_m = bearing.element_spacing_rad * bearing.outer_race_radius_m
-    long_m, _ = corrected_size_m(bearing, gap_s, shaft_hz, deflections, *args,
-                                 extra_spacings=1, shaft_mass_kg=shaft_mass_kg)
+    # Beyond one spacing the element's free-flight drop (about (phi R_o)^2 / dm, A3: 6.5 mm on
+    # the 6205) exceeds any spall's depth: it has landed when it strikes, so an unknown depth
+    # takes the mean of the landed readings on a shallow and on a deep floor, and half their
+    # difference as its uncertainty.
+    floors = (depth_m,) if depth_m is not None else (SHALLOW_FLOOR_M, DEEP_FLOOR_M)
+    longs = [corrected_size_m(bearing, gap_s, shaft_hz, deflections, entry_marker, floor,
+                              defect_centre_angle_rad, extra_spacings=1,
+                              shaft_mass_kg=shaft_mass_kg) for floor in floors]
+    long_m = 0.5 * (longs[0][0] + longs[-1][0])
+    long_floor_m = 0.5 * abs(longs[-1][0] - longs[0][0])
+    long_landed_m = max(c.exit_shortfall_sd_rad for _, c in longs) * bearing.outer_race_radius_m
     speed = cage_speed_rad_s(bearing, shaft_hz) * bearing.outer_race_radius_m
     sem_s = 1.2533 * gap_spread_s / math.sqrt(max(passes_used, 1))
     timing_s = event_timing_s if event_timing_s is not None else 0.25 * (sample_period_s or 0.0)
@@ -498,9 +512,11 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         corr = PathCorrection(0.0, base / bearing.outer_race_radius_m, 0.0,
                               corner_offset_m(bearing, base / bearing.outer_race_radius_m))
         gap_m, timing_m, floor_m, landed_m = 2.0 * gap_m, 2.0 * speed * timing_s, 0.0, 0.0
+    beyond, score = aliasing if aliasing is not None else (False, float('nan'))
+    # (The unaliased reading keeps the shorter one's gap, timing and model terms.)
+    floor_m, landed_m = (long_floor_m, long_landed_m) if beyond else (floor_m, landed_m)
     uncertainty = math.sqrt(gap_m ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2
                             + landed_m ** 2)
-    beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     return SizeEstimate(
         gap_angle_rad=cage_speed_rad_s(bearing, shaft_hz) * measured_gap_s, baseline_m=base,
         corrected_m=corr_m, uncertainty_m=uncertainty, baseline_unaliased_m=base + spacing_m,

@@ -235,3 +235,21 @@ def test_away_from_the_default_structure_no_confident_wrong_size(structure):
         if np.isfinite(res.defect_size_mm):
             assert abs(res.defect_size_mm - length) < 2.5 * res.uncertainty_mm, (length, rpm)
             assert abs(res.defect_size_mm / length - 1.0) < 0.3, (length, rpm)
+
+
+@pytest.mark.parametrize('seed', [1, 3])
+def test_a_spall_longer_than_one_spacing_is_sized_unaliased(seed):
+    # 60 deg on the 6205 (1.5 spacings, 24.6 mm): the entry before each exit is the next
+    # element's, which keeps time with the next exit (each element's own slip jitter,
+    # physics.md A4); the element lands on the floor of a spall that long (depth not given).
+    bearing = preset('6205')
+    length_m = np.radians(60.0) * bearing.outer_race_radius_m
+    params = dynamics.SimulationParams(
+        bearing=bearing, defect=OuterRaceDefect(length_m=length_m, depth_m=0.8e-3),
+        shaft_rpm=2400.0, radial_load_n=1000.0, slip_fraction=0.015, snr_db=20.0, seed=seed)
+    est = estimate_recording(dynamics.simulate(params, 0.3))
+    assert est.beyond_one_spacing, est.message
+    assert est.extra['aliasing_evidence']['decided_by'] == 'element jitter'
+    assert est.defect_size_mm == pytest.approx(length_m * 1e3, rel=0.1)
+    assert abs(est.defect_size_mm - length_m * 1e3) < 2.0 * est.uncertainty_mm
+    assert est.level == 'ERROR'
