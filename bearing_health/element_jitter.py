@@ -50,7 +50,7 @@ class EntryAlignment(NamedTuple):
     @property
     def keeps_time_with_next(self):
         """Whether the entry is the next element's: ``LONGER_DB`` and ``MIN_COHERENCE`` met."""
-        return (max(self.contrast_db, self.control_db) <= -LONGER_DB
+        return (self.contrast_db <= -LONGER_DB and self.control_db <= -LONGER_DB
                 and self.coherence_next * self.passes >= MIN_COHERENCE)
 
 
@@ -107,14 +107,13 @@ def entry_alignment(whitened, fs_hz, exit_times_s, gap_s, before_s, guard_s, ban
     # Pass k aligned on exit k + m (m = -1 .. 2, one period per element back): where the
     # exit k then lies, relative to its own place (the elements' relative jitter).
     k = np.arange(1, exits.size - 2)
-    moved_s = np.stack([exits[k + m] - exits[k] - m * period_s for m in ALIGNMENTS])
-    k = k[np.all(np.abs(moved_s) < 0.3 * period_s, axis=0)]
+    moved_s = np.abs(np.stack([exits[k + m] - exits[k] - m * period_s for m in ALIGNMENTS]))
+    consecutive = np.all(moved_s < 0.3 * period_s, axis=0)
+    k, jitter_s = k[consecutive], moved_s[:, consecutive].max(axis=0, initial=0.0)
     if k.size < 8:
         return None
     # The window ends ahead of the moved exit k in every pass used (one leaking impact
     # outweighs an entry).
-    jitter_s = np.max(np.abs(np.stack([exits[k + m] - exits[k] - m * period_s
-                                       for m in ALIGNMENTS])), axis=0)
     guard_s = max(guard_s, 2.0 * float(np.percentile(jitter_s, 90)) + 2.0 / fs_hz)
     k = k[jitter_s <= guard_s - 2.0 / fs_hz]
     # (The window stays clear of the previous exit, half the remaining interval ahead.)
@@ -124,11 +123,17 @@ def entry_alignment(whitened, fs_hz, exit_times_s, gap_s, before_s, guard_s, ban
     if size < 8 or k.size < 8:
         return None
     band_hz = band_hz or (4.0 / period_s, 0.45 * fs_hz)
-    energy = {m: _coherent_energies(whitened, fs_hz, exits[k + m] - m * period_s, start_n,
-                                    size, band_hz) for m in ALIGNMENTS}
-    if min(e[2] for e in energy.values()) < 8 or not all(e[0] > 0.0 for e in energy.values()):
+
+    def energy(m):
+        return _coherent_energies(whitened, fs_hz, exits[k + m] - m * period_s, start_n, size,
+                                  band_hz)
+
+    own, nxt = energy(0), energy(1)
+    if min(own[2], nxt[2]) < 8 or not (own[0] > 0.0 and nxt[0] > 0.0):
         return None
-    own, nxt = energy[0], energy[1]
-    return EntryAlignment(10.0 * math.log10(own[0] / nxt[0]),
-                          10.0 * math.log10(max(energy[-1][0], energy[2][0]) / nxt[0]),
-                          own[0] / own[1], nxt[0] / nxt[1], min(e[2] for e in energy.values()))
+    contrast_db = 10.0 * math.log10(own[0] / nxt[0])
+    control_db = float('nan')
+    if contrast_db <= -LONGER_DB:  # (the controls only matter then)
+        control_db = 10.0 * math.log10(max(energy(-1)[0], energy(2)[0]) / nxt[0])
+    return EntryAlignment(contrast_db, control_db, own[0] / own[1], nxt[0] / nxt[1],
+                          min(own[2], nxt[2]))
