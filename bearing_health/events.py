@@ -29,7 +29,7 @@ edge (its load rate rises linearly from zero), and its leading edge is extrapola
 The low-band reading of (3) stays as the gate that an entry stands out and as the fallback.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import functools
 import math
 from typing import NamedTuple
@@ -82,7 +82,10 @@ class EventOptions:
     level there, in noise deviations; ``coherent_floor_share``: the noise deviation is floored
     at this share of the largest excursion before the exit (a clean record's own ripple).
     ``coherent_broad`` / ``coherent_broad_level``: look for a long, shallow de-stress under the
-    level just before the first excursion (:func:`coherent_entry`).
+    level just before the first excursion (:func:`coherent_entry`). ``entry_threshold_next``:
+    ``entry_threshold`` for an entry read aligned on the next exit (a spall longer than one
+    spacing), whose reading must also keep time with that exit
+    (:mod:`bearing_health.element_jitter`): independent evidence that it is an entry.
     """
 
     max_gap_fraction: float = 0.9
@@ -110,6 +113,7 @@ class EventOptions:
     coherent_floor_share: float = 0.02
     coherent_broad: bool = True
     coherent_broad_level: float = 6.0
+    entry_threshold_next: float = 16.0
 
 
 @dataclass
@@ -1006,13 +1010,13 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     coherent_args = (pre_n + post_n + 1 + 2 * margin_n, margin_n, offsets.size, fs_hz,
                      entry_band[0], start, int(math.floor(exit_i)) - 1, pivot_s, opt)
 
-    def read_entry(idx, idx_delays):
+    def read_entry(idx, idx_delays, entry_opt=opt):
         """Read the entry in the ensembles of passes ``idx`` (sub-sample ``idx_delays``)."""
         rows = lo_c[idx[:, None] + offsets[None, :]]
         mean_lo = rows.mean(axis=0)
         power_lo = np.abs(mean_lo) ** 2
         at, snr = _locate_entry(power_lo, start, stop, exit_i, n, fs_hz, entry_band, pivot_s,
-                                opt)
+                                entry_opt)
         parts = None
         if opt.coherent:
             # The de-stress onset from the coherent mean of the aligned passes, where the
@@ -1065,7 +1069,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         if opt.coherent and has_next.size >= opt.min_passes:
             next_idx, next_delays = idx0[has_next + 1] - step_n, delays[has_next + 1]
             try:
-                next_reading = read_entry(next_idx, next_delays)
+                next_reading = read_entry(next_idx, next_delays, replace(
+                    opt, entry_threshold=opt.entry_threshold_next))
             except SignalError:
                 pass
         if next_reading is not None and keeps_time_with_next(next_reading[0]):
