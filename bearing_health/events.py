@@ -1009,6 +1009,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     margin_n = max(16, int(0.25 * period_n))
     coherent_args = (pre_n + post_n + 1 + 2 * margin_n, margin_n, offsets.size, fs_hz,
                      entry_band[0], start, int(math.floor(exit_i)) - 1, pivot_s, opt)
+    pivot_n = int(round(pivot_s * fs_hz))
 
     def read_entry(idx, idx_delays, entry_opt=opt):
         """Read the entry in the ensembles of passes ``idx`` (sub-sample ``idx_delays``)."""
@@ -1040,8 +1041,6 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                               'de-stress: the entry is not resolved (at light load a first '
                               'exit touch can stand out more than the de-stress)')
         return at, snr, rows, mean_lo, power_lo, parts
-
-    pivot_n = int(round(pivot_s * fs_hz))
 
     def keeps_time_with_next(at):
         """Tell whether the window before the exits keeps time with the next exit."""
