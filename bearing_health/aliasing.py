@@ -69,7 +69,9 @@ mode is the spectral peak of the long windows (within 8 %).
    the events given or located here, it never did; the reverse was seen in longer spalls
    just over one spacing, whose entry lies in the exiting element's approach to the exit
    corner). A timing jitter common to all elements (a varying cage speed) cannot give it
-   either: the own exit is always the nearer in time.
+   either: the own exit is always the nearer in time. The other way it only vetoes: a
+   frequency reading of "shorter" whose entry window leans to the next exit's timing by
+   ``JITTER_SHORTER_VETO_DB`` decides nothing.
 
 The decision is ``None`` (undetermined) with a reason whenever the evidence is weak: too few
 passes, stiffness windows under one period of the mode, no stiffness modulation seen,
@@ -118,6 +120,9 @@ OWN_SHORTER_CYCLES = 2.0  # fixed-mode periods for 'shorter' with own synchronis
 # mode): with a longer hypothesis predicting less than this x the shorter's shift the two
 # cannot be told apart by the frequency ratio, either way.
 MIN_LONG_SHORT_SHIFT = 1.5
+# A frequency reading of 'shorter' is void when the entry window leans this much (dB) to the
+# next exit's timing (feature 4): a shorter spall's entry keeps its own exit's.
+JITTER_SHORTER_VETO_DB = 0.5
 
 
 @dataclass(frozen=True)
@@ -1598,5 +1603,11 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         text = f'{text}; {freq_note}'
     if conf < opt.min_confidence:
         return AliasingDecision(None, conf, evidence, f'undetermined: {text}')
+    if not beyond and jitter is not None and jitter.contrast_db <= -JITTER_SHORTER_VETO_DB:
+        # A shorter spall's entry keeps its own exit's time (never leaning the other way by
+        # this much in 804 decided shorter spalls but once; 4 of 5 wrong 'shorter' calls did).
+        return AliasingDecision(None, 0.5, evidence,
+                                f'undetermined: {text}, but the entry leans to the next '
+                                f"element's timing ({-jitter.contrast_db:.1f} dB)")
     evidence['decided_by'] = source
     return AliasingDecision(bool(beyond), conf, evidence, text)

@@ -14,6 +14,7 @@ from bearing_health.aliasing import (_band_sos, _burst_rise, _checked_lp_vote,
 from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics import simulate, SimulationParams
+from bearing_health.element_jitter import EntryAlignment
 from bearing_health.errors import ParameterError
 import numpy as np
 import pytest
@@ -534,3 +535,18 @@ def test_a_ratio_whose_model_orders_span_both_hypotheses_decides_nothing(cases, 
     decision = case.decide(element_jitter=False)
     assert decision.beyond_one_spacing is None
     assert decision.evidence['model_orders_disagree'] == 1.0
+
+
+def test_a_shorter_reading_against_an_entry_leaning_to_the_next_exit_decides_nothing(
+        cases, monkeypatch):
+    # The frequency ratio reads 'shorter'; an entry window that keeps the next element's time
+    # better than its own exit's (here 1 dB, under the vote's margin) makes that void.
+    assert cases['short'].decide().beyond_one_spacing is False
+    monkeypatch.setattr(aliasing_module, 'entry_alignment',
+                        lambda *args, **kw: EntryAlignment(-1.0, float('nan'), 0.1, 0.12, 80))
+    decision = cases['short'].decide()
+    assert decision.beyond_one_spacing is None
+    assert 'leans to the next' in decision.reason
+    monkeypatch.setattr(aliasing_module, 'entry_alignment',
+                        lambda *args, **kw: EntryAlignment(2.0, float('nan'), 0.3, 0.1, 80))
+    assert cases['short'].decide().beyond_one_spacing is False
