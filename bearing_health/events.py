@@ -1080,7 +1080,9 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
             raise own_error
     entry_i, entry_snr, rows_lo, ens_lo, p_lo, means = reading
     landing_i = None
-    if opt.release_s:
+    # (The release and a floor landing are the exiting element's own events: an entry read on
+    # the next exit belongs to another element.)
+    if opt.release_s and not aligned_on_next:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
