@@ -9,8 +9,10 @@ the last entry is the entry of element k itself when the spall is shorter than o
 spacing, but the entry of element k + 1 when it is longer (physics.md D): that entry keeps
 time with the NEXT exit, one period later, and aligned on exit k it is smeared by the
 relative jitter of two elements (several samples). Comparing the coherent energy of the
-window before the exits in the two alignments tells the two cases apart, from timing that
-the aliased gap alone cannot give (without slip both alignments are alike: undetermined).
+window before the exits in the two alignments (with the previous exit's and the one after
+the next's as controls: content that keeps every element's time alike) tells the two cases
+apart, from timing that the aliased gap alone cannot give (without slip the alignments are
+alike: undetermined).
 """
 
 import math
