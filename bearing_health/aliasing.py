@@ -1441,8 +1441,12 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     if opt.element_jitter:
         if whitened is None:
             whitened, _ = whiten(x)
-        jitter = entry_alignment(whitened, fs_hz, exit_times_s, gap_s,
-                                 guard_s + 0.05 * period_s, exit_guard_s)
+        try:  # (the window: from the contact half-width and 5 % of a period ahead of the
+            # entry to the exiting element's climb ahead of the exit)
+            jitter = entry_alignment(whitened, fs_hz, exit_times_s, gap_s,
+                                     guard_s + 0.05 * period_s, exit_guard_s)
+        except (ValueError, FloatingPointError):
+            jitter = None
     if jitter is not None:
         evidence['entry_own_over_next_exit_db'] = jitter.contrast_db
         evidence['entry_others_over_next_exit_db'] = jitter.control_db
@@ -1562,6 +1566,14 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
                 lp_vote, free, short_note, freq_note, (lr_s, lr_l), opt, need_support)
 
     if jitter is not None and jitter.keeps_time_with_next:
+        if freq_score is not None and freq_score > 0.0 and (
+                _logistic(freq_score) >= opt.min_confidence):
+            # Two readings that disagree decide nothing (something else in the window can keep
+            # the next element's time: a second spall one spacing before this one).
+            return AliasingDecision(None, 0.5, evidence,
+                                    'undetermined: the entry keeps time with the next '
+                                    f"element's exit ({-jitter.contrast_db:.1f} dB), but the "
+                                    f'frequency ratio reads a shorter spall; {freq_note}')
         evidence['decided_by'] = 'element jitter'
         text = (f"the entry keeps time with the next element's exit "
                 f'({-jitter.contrast_db:.1f} dB more coherent aligned on it than on the exit '

@@ -118,11 +118,12 @@ def entry_alignment(whitened, fs_hz, exit_times_s, gap_s, before_s, guard_s, ban
     # outweighs an entry).
     guard_s = max(guard_s, 2.0 * float(np.percentile(jitter_s, 90)) + 2.0 / fs_hz)
     k = k[jitter_s <= guard_s - 2.0 / fs_hz]
-    # (The window stays clear of the previous exit, half the remaining interval ahead.)
-    before_s = min(before_s, 0.5 * (period_s - gap_s))
+    # (The window stays clear of the previous exit, half the remaining interval ahead, and
+    # holds the entry: a guard over the gap would leave only the rolling before it.)
+    before_s = max(0.0, min(before_s, 0.5 * (period_s - gap_s)))
     start_n = int(math.floor(-(gap_s + before_s) * fs_hz))
     size = int(math.floor(-guard_s * fs_hz)) - start_n
-    if size < 8 or k.size < 8:
+    if size < 8 or k.size < 8 or guard_s >= gap_s:
         return None
     band_hz = band_hz or (4.0 / period_s, 0.45 * fs_hz)
 
@@ -132,10 +133,11 @@ def entry_alignment(whitened, fs_hz, exit_times_s, gap_s, before_s, guard_s, ban
 
     own, nxt = energy(0), energy(1)
     if min(own[2], nxt[2]) < 8 or not (own[0] > 0.0 and nxt[0] > 0.0):
-        return None
+        return None  # (also NaN: a degenerate window)
     contrast_db = 10.0 * math.log10(own[0] / nxt[0])
     control_db = float('nan')
     if contrast_db <= -LONGER_DB:  # (the controls only matter then)
-        control_db = 10.0 * math.log10(max(energy(-1)[0], energy(2)[0]) / nxt[0])
+        others = max(energy(-1)[0], energy(2)[0]) / nxt[0]
+        control_db = 10.0 * math.log10(others) if others > 0.0 else -math.inf
     return EntryAlignment(contrast_db, control_db, own[0] / own[1], nxt[0] / nxt[1],
                           min(own[2], nxt[2]))

@@ -1050,7 +1050,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                  min(2.0 * pivot_s, 0.5 * gap_s))
         return jitter is not None and jitter.keeps_time_with_next
 
-    entry_idx, entry_delays, aligned_on_next = idx0, delays, False
+    entry_idx, entry_delays, aligned_on_next, entry_opt = idx0, delays, False, opt
+    kept = slice(None)  # the passes used, of the complete ones
     own_error = None
     try:
         reading = read_entry(idx0, delays)
@@ -1066,15 +1067,17 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
                                   & (idx0[1:] - step_n + post_n < n))
         next_reading = None
         if opt.coherent and has_next.size >= opt.min_passes:
-            next_idx, next_delays = idx0[has_next + 1] - step_n, delays[has_next + 1]
+            # (The whole-sample step's remainder goes into the sub-sample delays.)
+            next_idx = idx0[has_next + 1] - step_n
+            next_delays = delays[has_next + 1] + (step_n - interval_n)
+            next_opt = replace(opt, entry_threshold=opt.entry_threshold_next)
             try:
-                next_reading = read_entry(next_idx, next_delays, replace(
-                    opt, entry_threshold=opt.entry_threshold_next))
+                next_reading = read_entry(next_idx, next_delays, next_opt)
             except SignalError:
                 pass
         if next_reading is not None and keeps_time_with_next(next_reading[0]):
-            reading, aligned_on_next = next_reading, True
-            entry_idx, entry_delays = next_idx, next_delays
+            reading, aligned_on_next, entry_opt = next_reading, True, next_opt
+            entry_idx, entry_delays, kept = next_idx, next_delays, has_next
             idx0, delays, grid = idx0[has_next], delays[has_next], grid[has_next]
         elif reading is None:
             raise own_error
@@ -1145,12 +1148,12 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
             p_half = np.abs(rows_lo[part].mean(axis=0)) ** 2
             try:
                 half = _locate_entry(p_half, start, stop, exit_i, n, fs_hz, entry_band,
-                                     pivot_s, opt)[0]
+                                     pivot_s, entry_opt)[0]
             except SignalError:
                 half = np.inf
         halves.append(half)
     half_disagreement_n = abs(halves[0] - halves[1])
-    strengths = e_hi[np.rint(impacts[ok]).astype(int)]
+    strengths = e_hi[np.rint(impacts[ok]).astype(int)][kept]
     entry_strength = np.abs(rows_lo[:, min(offsets.size - 1, max(0, int(round(entry_i))))]) ** 2
     intervals = np.diff(impacts) / fs_hz
     return PassEvents(

@@ -500,7 +500,9 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         floor_m = 0.5 * abs(corr_m - floored)
     landed_m = corr.exit_shortfall_sd_rad * bearing.outer_race_radius_m
     reach_m = corner_angle_rad(bearing, deflections.approach_m) * bearing.outer_race_radius_m
-    bridging = entry_marker == 'onset' and 2.0 * base < min(corr_m, reach_m)
+    beyond, score = aliasing if aliasing is not None else (False, float('nan'))
+    # (A spall longer than one spacing bridges nothing, however short its aliased gap.)
+    bridging = entry_marker == 'onset' and not beyond and 2.0 * base < min(corr_m, reach_m)
     gap_m = speed * sem_s  # the mean gap's standard error along the raceway
     if bridging:
         # A bridging element: the exit reading is its load switch at the spall's middle, so
@@ -512,7 +514,6 @@ def estimate_size(bearing, gap_s, gap_spread_s, shaft_hz, deflections, passes_us
         corr = PathCorrection(0.0, base / bearing.outer_race_radius_m, 0.0,
                               corner_offset_m(bearing, base / bearing.outer_race_radius_m))
         gap_m, timing_m, floor_m, landed_m = 2.0 * gap_m, 2.0 * speed * timing_s, 0.0, 0.0
-    beyond, score = aliasing if aliasing is not None else (False, float('nan'))
     # (The unaliased reading keeps the shorter one's gap, timing and model terms.)
     floor_m, landed_m = (long_floor_m, long_landed_m) if beyond else (floor_m, landed_m)
     uncertainty = math.sqrt(gap_m ** 2 + timing_m ** 2 + model ** 2 + floor_m ** 2

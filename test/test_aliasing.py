@@ -550,3 +550,20 @@ def test_a_shorter_reading_against_an_entry_leaning_to_the_next_exit_decides_not
     monkeypatch.setattr(aliasing_module, 'entry_alignment',
                         lambda *args, **kw: EntryAlignment(2.0, float('nan'), 0.3, 0.1, 80))
     assert cases['short'].decide().beyond_one_spacing is False
+
+
+def test_an_entry_keeping_the_next_exits_time_against_a_shorter_ratio_decides_nothing(
+        cases, monkeypatch):
+    # Something else in the window can keep the next element's time (a second spall one
+    # spacing before this one): against a confident 'shorter' frequency reading, no decision.
+    monkeypatch.setattr(aliasing_module, 'entry_alignment',
+                        lambda *args, **kw: EntryAlignment(-3.0, -3.0, 0.05, 0.2, 80))
+    decision = cases['short'].decide()
+    assert decision.beyond_one_spacing is None
+    assert 'reads a shorter spall' in decision.reason
+    # The same reading alone (the frequency ratio undetermined) says 'beyond'.
+    monkeypatch.setattr(aliasing_module, '_combine_readings',
+                        lambda *args, **kw: (None, 'none', 'patched: undetermined'))
+    alone = cases['short'].decide()
+    assert alone.beyond_one_spacing is True
+    assert alone.evidence['decided_by'] == 'element jitter'

@@ -41,11 +41,13 @@ def test_a_longer_spall_entry_keeps_time_with_the_next_exit(gap_periods, seed):
     assert reading.coherence_next * reading.passes > 4.0
 
 
-def test_without_slip_the_two_alignments_cannot_be_told_apart():
+def test_a_slip_too_small_to_smear_the_entry_gives_no_vote():
+    # 0.05 % of a period: a fraction of a sample at 51.2 kHz, so both alignments add up.
     for gap_periods in (0.6, 1.4):
-        x, _, exits = spall_signal(gap_s=gap_periods * PERIOD, slip=0.0, seed=3)
+        x, _, exits = spall_signal(gap_s=gap_periods * PERIOD, slip=0.0005, seed=3)
         reading = _contrast(x, exits, (gap_periods % 1.0) * PERIOD)
-        assert abs(reading.contrast_db) < 0.5
+        assert abs(reading.contrast_db) < LONGER_DB
+        assert not reading.keeps_time_with_next
 
 
 def test_a_wander_common_to_all_elements_never_reads_as_the_next_exit():
@@ -64,24 +66,36 @@ def test_a_wander_common_to_all_elements_never_reads_as_the_next_exit():
         assert reading.contrast_db > -LONGER_DB, gap_periods
 
 
-def test_too_few_passes_or_no_window_give_no_reading():
+def test_too_few_passes_no_window_or_a_silent_record_give_no_reading():
     x, _, exits = spall_signal(gap_s=0.6 * PERIOD, slip=0.01, seed=1, duration_s=0.08)
     assert _contrast(x, exits, 0.6 * PERIOD) is None
     x, _, exits = spall_signal(gap_s=0.6 * PERIOD, slip=0.01, seed=1)
     whitened, _ = sig.whiten(x)
     assert entry_alignment(whitened, FS, exits, 1e-4, 1e-4, 2e-4) is None
+    # A guard over the gap leaves no entry in the window; a silent record, no energy.
+    assert entry_alignment(whitened, FS, exits, 1e-3, 1e-3, 1.2e-3) is None
+    assert entry_alignment(np.zeros_like(whitened), FS, exits, 1e-3, 1e-3, 2e-4) is None
 
 
-def test_the_events_read_a_longer_spall_entry_on_the_next_exit():
-    gap = 1.4 * PERIOD
-    x, entries, exits = spall_signal(gap_s=gap, slip=0.01, seed=2)
-    events = detect_events(x, FS, PERIOD, EventOptions(pivot_s=1.5e-4))
+@pytest.mark.parametrize('pass_hz', [107.3, 107.7])
+def test_the_events_read_a_longer_spall_entry_on_the_next_exit(pass_hz):
+    period = 1.0 / pass_hz
+    gap = 1.4 * period
+    x, entries, exits = spall_signal(gap_s=gap, slip=0.01, seed=2, pass_hz=pass_hz)
+    events = detect_events(x, FS, period, EventOptions(pivot_s=1.5e-4))
     assert events.diagnostics['entry_aligned_on_next_exit']
-    # The aliased gap, to a couple of samples, and each entry is the next element's own.
-    assert events.gap_s == pytest.approx(gap - PERIOD, abs=2.0 / FS)
-    near = np.abs(events.entry_times_s[:, None] - entries[None, :]).min(axis=1)
-    assert np.nanmedian(near) < 2.0 / FS
-    short = detect_events(*spall_signal(gap_s=0.6 * PERIOD, slip=0.01, seed=2)[:1], FS, PERIOD,
+    # The aliased gap, to a few samples (the textbook signal reads about 1.5 samples long
+    # within one spacing too).
+    assert events.gap_s == pytest.approx(gap - period, abs=3.0 / FS)
+    # Each entry is the NEXT element's: the true exit paired with it follows the pass's exit
+    # by one period.
+    read = np.isfinite(events.entry_times_s)
+    j = np.abs(events.entry_times_s[read, None] - entries[None, :]).argmin(axis=1)
+    assert np.mean(np.abs(entries[j] - events.entry_times_s[read]) < 0.05 * period) > 0.9
+    assert np.mean(np.abs(exits[j] - events.exit_times_s[read] - period) < 0.1 * period) > 0.9
+    assert events.exit_strength.size == events.exit_times_s.size
+    short = detect_events(*spall_signal(gap_s=0.6 * period, slip=0.01, seed=2,
+                                        pass_hz=pass_hz)[:1], FS, period,
                           EventOptions(pivot_s=1.5e-4))
     assert not short.diagnostics['entry_aligned_on_next_exit']
 
