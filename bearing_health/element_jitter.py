@@ -18,6 +18,7 @@ alike: undetermined).
 import math
 from typing import NamedTuple
 
+from bearing_health.signal import advanced_segment_spectra
 import numpy as np
 from scipy import fft as sp_fft
 
@@ -61,12 +62,10 @@ def _coherent_energies(whitened, fs_hz, refs_s, start_n, size, band_hz):
     pos = refs_s * fs_hz
     base = np.floor(pos).astype(int)
     ok = (base + start_n >= 0) & (base + start_n + size <= whitened.size)
-    seg = whitened[(base[ok] + start_n)[:, None] + np.arange(size)[None, :]]
-    freqs = sp_fft.rfftfreq(size, 1.0 / fs_hz)
     # Each window advanced by its reference's fraction of a sample (the exits are timed to a
     # fraction of one).
-    spec = sp_fft.rfft(seg, axis=1) * np.exp(
-        2j * math.pi * freqs[None, :] * (pos[ok] - base[ok])[:, None] / fs_hz)
+    spec = advanced_segment_spectra(whitened, base[ok] + start_n, size, pos[ok] - base[ok])
+    freqs = sp_fft.rfftfreq(size, 1.0 / fs_hz)
     band = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
     coherent = float(np.sum(np.abs(spec[:, band].mean(axis=0)) ** 2))
     single = float(np.mean(np.sum(np.abs(spec[:, band]) ** 2, axis=1)))

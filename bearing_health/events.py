@@ -623,13 +623,8 @@ def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=N
     With ``parts`` (a sequence of index slices or arrays), a list of the means over each part
     is returned instead of one mean (one FFT serves them all).
     """
-    pad = max(before_n, after_n)
-    padded = np.pad(whitened, pad)
     size = before_n + after_n
-    seg = padded[(centres + pad)[:, None] + np.arange(-before_n, after_n)[None, :]]
-    spec = sp_fft.rfft(seg, axis=1)
-    freqs = sp_fft.rfftfreq(size)
-    shifted = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
+    shifted = sig.advanced_segment_spectra(whitened, np.asarray(centres) - before_n, size, delays)
     if parts is None:
         return shifted.mean(axis=0), size
     return [shifted[part].mean(axis=0) for part in parts], size

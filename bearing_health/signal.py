@@ -291,6 +291,24 @@ def analytic_band_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     return sp_fft.ifft(full, overwrite_x=True)
 
 
+def advanced_segment_spectra(x, starts, size, advance_n):
+    """
+    Return the rfft of ``x[s:s + size]`` for each start ``s``, advanced by ``advance_n``.
+
+    Each segment is advanced by its own ``advance_n`` samples (a fraction of a sample too: a
+    linear phase), the way passes are aligned on their sub-sample event times; samples
+    outside ``x`` are zero. Frequencies: ``scipy.fft.rfftfreq(size)`` (cycles per sample).
+    """
+    x = np.asarray(x)
+    starts = np.asarray(starts, dtype=int)
+    pad = max(0, -int(starts.min()), int(starts.max()) + size - x.size) if starts.size else 0
+    padded = np.pad(x, pad) if pad else x
+    seg = padded[(starts + pad)[:, None] + np.arange(size)[None, :]]
+    freqs = sp_fft.rfftfreq(size)
+    return sp_fft.rfft(seg, axis=1) * np.exp(
+        2j * math.pi * freqs[None, :] * np.asarray(advance_n, dtype=np.float64)[:, None])
+
+
 def squared_envelope_rfft(spectrum, n, fs_hz, band_hz=None, taper=0.0):
     """Squared envelope |analytic band signal|^2 from an rfft (:func:`analytic_band_rfft`)."""
     return _power(analytic_band_rfft(spectrum, n, fs_hz, band_hz, taper))
