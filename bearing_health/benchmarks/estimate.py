@@ -61,7 +61,8 @@ def _simulated(args):
             continue
         res = estimate_recording(rec)
         rows.append((length, rpm, load, res.defect_size_mm, res.defect_size_mm_baseline,
-                     res.beyond_one_spacing, length > spacing_mm))
+                     res.beyond_one_spacing, length > spacing_mm,
+                     _timing_errors_ms(res, rec.truth)))
         corr = (f'{res.defect_size_mm:5.2f} ({100 * (res.defect_size_mm / length - 1):+4.0f})'
                 if np.isfinite(res.defect_size_mm) else '  not sized   ')
         base = (f'{res.defect_size_mm_baseline:5.2f} '
@@ -91,6 +92,7 @@ def _simulated(args):
               f'(resampled cases: {low:.1f}-{high:.1f} %, the 16-84 % range of a max-min that '
               f'reads high) vs baseline {np.ptp(biases["base"]):.1f} % (goals: MAE <= 5 %, '
               f'spread <= 3 %)')
+    _timing_table([r for r in rows if 1.0 <= r[0] <= 4.0 and np.isfinite(r[3])], speeds, loads)
     within = [r for r in rows if 1.0 <= r[0] < spacing_mm]
     figures = _errors(within)
     if figures:
@@ -101,6 +103,49 @@ def _simulated(args):
         right = sum(r[5] == r[6] for r in decided)
         print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
               f'(bearing_health.aliasing; goal >= 95 %)')
+
+
+def _timing_errors_ms(res, truth):
+    """
+    Return (exit, entry, modelled exit delay) timing in ms against the simulator's truth.
+
+    Median over passes of the exit reading minus the first exit-corner contact and of the
+    entry reading minus the element centre's crossing of the entry edge; the delay the path
+    model takes off the gap (``exit_delay_ms``). NaN where the events were not read.
+    """
+    evidence = res.evidence or {}
+    exits, entries = evidence.get('exit_times_s'), evidence.get('entry_times_s')
+    if exits is None or entries is None or not len(exits):
+        return (float('nan'),) * 3
+    ok = np.isfinite(truth['exit_times_s'])
+    true_exits, true_entries = truth['exit_times_s'][ok], truth['entry_times_s'][ok]
+    i = np.clip(np.searchsorted(true_exits, exits), 1, true_exits.size - 1)
+    i = np.where(np.abs(true_exits[i - 1] - exits) < np.abs(true_exits[i] - exits), i - 1, i)
+    return (1e3 * float(np.median(exits - true_exits[i])),
+            1e3 * float(np.median(entries - true_entries[i])),
+            float(res.extra.get('exit_delay_ms', float('nan'))))
+
+
+def _timing_table(rows, speeds, loads, fs_hz=51200.0):
+    """
+    Print the event readings' timing errors per speed and load (1-4 mm), means over lengths.
+
+    Gap error = exit error - entry error - modelled exit delay: what the path model gets
+    wrong about the gap. At 3600 rpm one 51.2 kHz sample is 0.07 mm of a 2 mm spall's gap,
+    and the correction about doubles a gap error.
+    """
+    print('  event timing against the simulated truth, 1-4 mm (mean over lengths of the '
+          'per-pass medians; ms, gap error also in samples)')
+    print(f'  {"rpm":>6} {"load N":>6} {"exit":>7} {"entry":>7} {"delay":>7} {"gap err":>7} '
+          f'{"samples":>7}')
+    for rpm, load in itertools.product(speeds, loads):
+        errors = np.array([r[7] for r in rows if r[1] == rpm and r[2] == load])
+        if not errors.size or not np.all(np.isfinite(errors)):
+            continue
+        exit_ms, entry_ms, delay_ms = errors.mean(axis=0)
+        gap_ms = exit_ms - entry_ms - delay_ms
+        print(f'  {rpm:6.0f} {load:6.0f} {exit_ms:+7.3f} {entry_ms:+7.3f} {delay_ms:7.3f} '
+              f'{gap_ms:+7.3f} {gap_ms * 1e-3 * fs_hz:+7.2f}')
 
 
 def _errors(rows):
