@@ -145,7 +145,8 @@ class AliasingOptions:
         Longest part of each window used, in periods of the rest-state mode (the ringing
         decays into the noise after that).
     min_passes : int
-        Fewest usable passes.
+        Fewest usable passes (16: on 9-12 passes of a 2 mm spall at 600 rpm the rest-window
+        burst read 'beyond' at 0.75-0.79; 34 passes of the same record read 'shorter').
     defect_angle_rad : float or None
         The (corrected, aliased) spall angle for the short hypothesis; None: the gap angle
         plus the two contact half-widths.
@@ -194,7 +195,7 @@ class AliasingOptions:
     ar_orders: tuple = (4, 5, 6, 8, 10)
     min_cycles: float = 3.0
     max_cycles: float = 8.0
-    min_passes: int = 8
+    min_passes: int = 16
     defect_angle_rad: float = None
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3

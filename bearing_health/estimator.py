@@ -202,7 +202,10 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if fs is None:
         raise SignalError('sample rate unknown: give fs_hz (--fs)')
     fs = float(fs)
-    x = sig.check_signal(recording.signal, fs)
+    x, glitches = sig.repair_glitches(sig.check_signal(recording.signal, fs))
+    if glitches:
+        notes.append(f'{glitches} isolated one-sample spike(s) (glitches) replaced by the mean '
+                     'of their neighbours')
     max_n = int(opt.max_analysis_s * fs)
     if x.size > max_n:
         notes.append(f'first {opt.max_analysis_s:g} s of {x.size / fs:.3g} s analysed '

@@ -24,6 +24,12 @@ MIN_SAMPLES = 256
 MAX_ABS_SAMPLE = 1e100
 # A window that opens this many times above its median power opens in an event's ring-down.
 RING_DOWN_FACTOR = 10.0
+# An isolated sample this many times further from the median than its four neighbours, this
+# many robust standard deviations out and this many times any other sample is a glitch
+# (:func:`repair_glitches`).
+GLITCH_NEIGHBOUR_RATIO = 8.0
+GLITCH_SIGMAS = 10.0
+GLITCH_PEAK_RATIO = 2.0
 
 
 def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
@@ -56,13 +62,46 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
         raise SignalError(f'signal reaches {reach:.3g}: samples must lie within '
                           f'+-{MAX_ABS_SAMPLE:g} (their power would overflow; rescale the signal)')
     spread = float(top - bottom)
-    if spread <= 1e-12 * max(1.0, reach):
+    if spread <= 1e-12 * reach:  # (relative: a tiny but varying signal is analysed)
         raise SignalError('signal is constant: nothing to analyse')
     tol = 1e-9 * spread
     at_rails = np.count_nonzero(x >= top - tol) + np.count_nonzero(x <= bottom + tol)
     if at_rails > max(4, clip_fraction * x.size):
         raise SignalError(f'signal looks clipped: {at_rails} samples sit on its extreme values')
     return x
+
+
+def repair_glitches(x, ratio=GLITCH_NEIGHBOUR_RATIO, sigmas=GLITCH_SIGMAS,
+                    peak_ratio=GLITCH_PEAK_RATIO):
+    """
+    Return ``(x, count)``: isolated one-sample spikes replaced by their neighbours' mean.
+
+    A glitch (a dropped bit, a connector spike) stands ``sigmas`` robust standard deviations
+    (1.4826 MAD) from the median, ``ratio`` times further than any of its four neighbours
+    and ``peak_ratio`` times further than any sample that is not such a spike.
+    A band-limited vibration cannot jump out and back within one sample (its neighbours
+    follow it, even at the Nyquist rate), so no impact response is touched; one such sample
+    would otherwise own the kurtogram and the envelope spectrum and hide a fault.
+    """
+    if x.size < 5:
+        return x, 0
+    dev = np.abs(x - np.median(x))
+    sigma = 1.4826 * float(np.median(dev))
+    if not sigma > 0.0:
+        return x, 0
+    pad = np.pad(dev, 2, mode='edge')  # (an end sample is its own neighbour: never a glitch)
+    neighbours = np.maximum(np.maximum(pad[:-4], pad[1:-3]), np.maximum(pad[3:-1], pad[4:]))
+    candidate = (dev > sigmas * sigma) & (dev > ratio * neighbours)
+    if not candidate.any() or candidate.all():
+        return x, 0
+    # (and twice any other sample: under-sampled impacts, CWRU's 12 kHz fan-end record, can
+    # stand alone too, but not above the signal's own peaks)
+    at = np.nonzero(candidate & (dev > peak_ratio * dev[~candidate].max()))[0]
+    if not at.size:
+        return x, 0
+    repaired = x.copy()
+    repaired[at] = 0.5 * (x[at - 1] + x[at + 1])
+    return repaired, int(at.size)
 
 
 # --- AR pre-whitening ---------------------------------------------------------------------

@@ -204,6 +204,20 @@ def test_clipped_spall_signal_is_refused(spall):
     assert not res.fault_detected and 'clipped' in res.message
 
 
+@pytest.mark.parametrize('spikes', [1, 3, 10])
+def test_glitch_samples_are_repaired_and_do_not_hide_the_fault(spall, spikes):
+    # One sample at 30 x the signal's peak had owned the kurtogram and the envelope spectrum
+    # ("no bearing fault signature", level OK).
+    x = spall.signal.copy()
+    at = np.linspace(1000, x.size - 1000, spikes).astype(int)
+    x[at] = 30.0 * np.abs(spall.signal).max() * np.where(np.arange(spikes) % 2, -1.0, 1.0)
+    res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
+                                       bearing=spall.bearing))
+    clean = estimate_recording(spall)
+    assert res.fault_type == 'outer_race' and f'{spikes} isolated one-sample spike' in res.message
+    assert res.defect_size_mm == pytest.approx(clean.defect_size_mm, rel=0.02)
+
+
 def test_noise_is_no_fault():
     x = np.random.default_rng(3).normal(size=int(FS))
     res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ))

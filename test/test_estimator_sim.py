@@ -253,3 +253,13 @@ def test_a_spall_longer_than_one_spacing_is_sized_unaliased(seed):
     assert est.defect_size_mm == pytest.approx(length_m * 1e3, rel=0.1)
     assert abs(est.defect_size_mm - length_m * 1e3) < 2.0 * est.uncertainty_mm
     assert est.level == 'ERROR'
+
+
+def test_a_few_passes_decide_nothing_about_one_spacing():
+    # 0.3 s at 600 rpm: 10 passes of a 2 mm spall. The rest-window burst had read 'beyond'
+    # (19.1 mm at 0.75) on them, and 'shorter' on the record's full 35.
+    params = dynamics.SimulationParams(defect=OuterRaceDefect.from_mm(2.0, 0.3), shaft_rpm=600.0,
+                                       radial_load_n=2000.0, snr_db=SNR_DB, seed=0)
+    res = estimate_recording(dynamics.simulate(params, 0.3))
+    assert res.beyond_one_spacing is False and res.defect_size_mm == pytest.approx(2.0, rel=0.1)
+    assert 'usable passes (need 16)' in res.message

@@ -135,3 +135,37 @@ def test_squared_envelope_of_any_complex_precision():
     single = sig.fast_kurtogram(np.zeros(4096), 1000.0, spectrum=spectrum)
     double = sig.fast_kurtogram(np.zeros(4096), 1000.0, spectrum=spectrum.astype(np.complex128))
     assert single.best_kurtosis == pytest.approx(double.best_kurtosis)
+
+
+def test_glitch_repair_touches_only_isolated_spikes_above_the_signal():
+    rng = np.random.default_rng(4)
+    # A band-limited impulsive signal: decaying 12 kHz bursts over noise, sampled at 51.2 kHz.
+    n = 51200
+    x = rng.normal(0.0, 0.1, n)
+    t = np.arange(400) / 51200.0
+    for start in range(300, n - 400, 4765):
+        x[start:start + 400] += 8.0 * np.exp(-t / 2e-4) * np.sin(2 * math.pi * 12e3 * t)
+    same, count = sig.repair_glitches(x)
+    assert count == 0 and same is x
+    spiked = x.copy()
+    spiked[[5000, 20001]] = [40.0, -35.0]
+    repaired, count = sig.repair_glitches(spiked)
+    assert count == 2
+    assert repaired[5000] == pytest.approx(0.5 * (x[4999] + x[5001]))
+    assert np.array_equal(np.delete(repaired, [5000, 20001]), np.delete(x, [5000, 20001]))
+    # A spike no higher than twice the signal's own peaks is left (an under-sampled impact can
+    # stand alone too), and so are the ends and a constant signal.
+    lower = x.copy()
+    lower[5000] = 1.5 * np.abs(x).max()
+    assert sig.repair_glitches(lower)[1] == 0
+    ends = x.copy()
+    ends[[0, -1]] = 100.0
+    assert sig.repair_glitches(ends)[1] == 0
+    assert sig.repair_glitches(np.ones(100))[1] == 0
+
+
+def test_a_tiny_but_varying_signal_is_not_called_constant():
+    x = 1e-16 * np.random.default_rng(5).normal(size=4096)
+    assert sig.check_signal(x, 51200.0).size == 4096
+    with pytest.raises(SignalError, match='constant'):
+        sig.check_signal(np.full(4096, 3.0), 51200.0)
