@@ -120,6 +120,28 @@ def _peaks_db(rel_db, freqs, lines_hz, half_width_bins):
     return np.where(valid, peak, np.nan)
 
 
+def octave_lines_db(freqs_hz, rel_db, line_hz, n_lines=2, half_width_bins=1):
+    """
+    Return the mean heights (dB over the background) of three line sets of a located comb.
+
+    ``(half, odd, even)``: the lines at odd multiples of half ``line_hz`` ((2k - 1) f / 2),
+    at its odd harmonics ((2k - 1) f) and at its even ones (2k f), ``n_lines`` each. One
+    outer-race spall repeats at BPFO: nothing of it falls at the half orders, and its entry,
+    weak in the impact band, cannot cancel its odd harmonics (a gap of half a period and an
+    entry a third of the exit take 6 dB off them). Half orders as high as the comb say the
+    shaft turns at half the given speed; odd harmonics far under the even ones, at twice it
+    (a tachometer with two pulses a turn, a sample rate given wrong by two). ``rel_db`` as in
+    :func:`score_family`; -inf for a set with no line in the spectrum.
+    """
+    k = np.arange(1, n_lines + 1)
+    sets = ((2.0 * k - 1.0) * 0.5 * line_hz, (2.0 * k - 1.0) * line_hz, 2.0 * k * line_hz)
+    means = []
+    for lines in sets:
+        heights = _peaks_db(rel_db, freqs_hz, lines, half_width_bins)
+        means.append(float(np.nanmean(heights)) if np.any(np.isfinite(heights)) else -np.inf)
+    return tuple(means)
+
+
 def _nanmedian_rows(values):
     """
     Return the median of each row of a 2-D array, ignoring NaN (NaN for an all-NaN row).

@@ -42,6 +42,14 @@ ENTRY_ONSET_SAMPLES = 1.5
 # How much more than the detection threshold (dB) a comb found only off the given speed must
 # stand out to warn of a wrong speed: the wider search has ~3 x the chances of a false line.
 OFF_SPEED_MARGIN_DB = 6.0
+# Lines at odd multiples of half BPFO within this of the BPFO family's own score (dB) say the
+# shaft turns at half the given speed (simulated: -1.6..+1.3 dB then, -23 dB at the right speed;
+# the CWRU outer-race records -29 dB).
+HALF_ORDER_MARGIN_DB = 6.0
+# Odd BPFO harmonics that do not stand out, this far (dB) under even ones that do, say it turns
+# at twice the given speed (simulated: 21-30 dB then; at the right speed at most 9.7 dB, a 9 mm
+# spall on the nu209 whose gap is half a period).
+ODD_HARMONICS_MISSING_DB = 16.0
 
 
 @dataclass(frozen=True)
@@ -288,6 +296,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                          f'not sized')
         result.message = '; '.join(notes)
         return result
+    octave = _octave_factor(decision, freqs, rel_db, opt.detection_threshold_db, result)
+    if octave is not None:
+        return _octave_speed(decision, octave, shaft_hz, notes, result)
     result.fault_detected = True
     result.level = LEVEL_WARN
     bpfo = decision.fundamental_hz
@@ -532,6 +543,53 @@ def _off_speed(found, shaft_hz, tolerance, notes, result):
                  f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
                  f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '
                  'speed (--rpm / shaft_hz); no fault type or size given')
+    result.message = '; '.join(notes)
+    return result
+
+
+def _octave_factor(decision, freqs, rel_db, threshold_db, result):
+    """
+    Return 0.5 or 2 when the BPFO comb looks to be at the wrong octave of the speed, or None.
+
+    :func:`bearing_health.detection.octave_lines_db`: half orders within
+    :data:`HALF_ORDER_MARGIN_DB` of the family's score (and over ``threshold_db``), or odd
+    harmonics under ``threshold_db``, :data:`ODD_HARMONICS_MISSING_DB` under even ones over it.
+    """
+    half_db, odd_db, even_db = det.octave_lines_db(freqs, rel_db, decision.fundamental_hz)
+    result.extra['octave_lines_db'] = {'half_orders': half_db, 'odd_harmonics': odd_db,
+                                       'even_harmonics': even_db}
+    if half_db >= max(threshold_db,
+                      decision.scores[det.OUTER_RACE].score_db - HALF_ORDER_MARGIN_DB):
+        return 0.5
+    if odd_db < threshold_db <= even_db and even_db - odd_db >= ODD_HARMONICS_MISSING_DB:
+        return 2.0
+    return None
+
+
+def _octave_speed(decision, factor, shaft_hz, notes, result):
+    """
+    Refuse the outer-race reading of a comb at the wrong octave of the given speed.
+
+    A spall at the given speed makes neither lines at half orders of BPFO nor a comb without
+    its odd harmonics (:func:`_octave_factor`): the size would come from every other pass, or
+    from half of each. Neither the fault type nor a size is given; the level is WARN.
+    """
+    fit_hz = factor * shaft_hz
+    result.fault_detected = False
+    result.fault_type = det.NONE
+    result.detection_confidence = 0.0
+    result.level = LEVEL_WARN
+    result.extra['speed_check'] = {'fitting_fault_type': det.OUTER_RACE,
+                                   'fitting_shaft_hz': fit_hz, 'fitting_rpm': 60.0 * fit_hz,
+                                   'line_hz': factor * decision.fundamental_hz,
+                                   **result.extra['octave_lines_db']}
+    lines = ('has lines at odd multiples of its half' if factor < 1.0
+             else 'lacks its odd harmonics')
+    notes.append(f'the BPFO comb at {decision.fundamental_hz:.2f} Hz {lines}, which one spall '
+                 f'at the given {60.0 * shaft_hz:.0f} rpm cannot make: the shaft looks to turn '
+                 f'at {"half" if factor < 1.0 else "twice"} that ({60.0 * fit_hz:.0f} rpm); '
+                 'check the given speed (--rpm / shaft_hz) and sample rate (--fs); no fault '
+                 'type or size given')
     result.message = '; '.join(notes)
     return result
 

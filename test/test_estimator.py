@@ -218,6 +218,25 @@ def test_glitch_samples_are_repaired_and_do_not_hide_the_fault(spall, spikes):
     assert res.defect_size_mm == pytest.approx(clean.defect_size_mm, rel=0.02)
 
 
+@pytest.mark.parametrize('factor, word', [(2.0, 'half'), (0.5, 'twice')])
+def test_a_speed_given_wrong_by_two_is_flagged_not_sized(spall, factor, word):
+    # Twice the speed puts BPFO on the true comb's second harmonic (its odd multiples of half
+    # BPFO stand out); half of it, on a comb whose odd harmonics are missing. Both had been
+    # sized (3.6 and 12.5 mm for a 2 mm spall).
+    res = estimate_recording(spall, shaft_hz=factor * SHAFT_HZ)
+    assert not res.fault_detected and res.level == 'WARN' and math.isnan(res.defect_size_mm)
+    assert f'looks to turn at {word} that' in res.message
+    assert res.extra['speed_check']['fitting_shaft_hz'] == pytest.approx(SHAFT_HZ)
+
+
+def test_a_sample_rate_given_half_is_flagged_and_the_true_one_is_not(spall):
+    # Half the sample rate halves every frequency: the comb looks twice the speed's.
+    halved = Recording(signal=spall.signal, fs_hz=0.5 * FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
+                       bearing=spall.bearing)
+    assert 'looks to turn at half' in estimate_recording(halved).message
+    assert estimate_recording(spall).extra['octave_lines_db']['half_orders'] < 10.0
+
+
 def test_noise_is_no_fault():
     x = np.random.default_rng(3).normal(size=int(FS))
     res = estimate_recording(Recording(signal=x, fs_hz=FS, shaft_hz=SHAFT_HZ))
