@@ -85,8 +85,10 @@ def read_input(path, channel=None, fs_hz=None):
     if fs_hz is not None:
         recording.fs_hz = float(fs_hz)
     if recording.fs_hz is None:
-        hint, _ = _name_hints(path)
-        recording.fs_hz = hint
+        recording.fs_hz, origin = _assumed_fs(path)
+        if recording.fs_hz is not None:  # (said: a wrong rate moves every line)
+            recording.source = (f'{recording.source or path} (no fs_hz stored: '
+                                f'{recording.fs_hz:g} Hz assumed from {origin}; give --fs)')
     if recording.fs_hz is None:
         raise InputFormatError(f'{path}: the file holds no sample rate: give it (--fs, or the '
                                f'node parameter input_fs_hz)')
@@ -94,6 +96,18 @@ def read_input(path, channel=None, fs_hz=None):
         raise InputFormatError(f'{path}: fs_hz = {recording.fs_hz!r} in the file: must be a '
                                f'positive number (override it with --fs)')
     return recording
+
+
+def _assumed_fs(path):
+    """Return ``(fs_hz, origin)`` a file without a stored rate implies, or ``(None, '')``."""
+    hint, _ = _name_hints(path)
+    if hint is not None:
+        return hint, 'its name'
+    if path.suffix.lower() == '.npz':
+        with np.load(path, allow_pickle=False) as archive:
+            if any(name in archive.files for name in CWRU_CHANNELS):
+                return 48000.0, 'its CWRU channel names (the drive-end default)'
+    return None, ''
 
 
 def _rpm_value(value):
@@ -108,11 +122,7 @@ def _rpm_value(value):
 
 def _read_npz(path, channel):
     recording = load_npz_recording(path, channel=channel)
-    fs_hint, rpm = _name_hints(path)
-    if recording.fs_hz is None:
-        with np.load(path, allow_pickle=False) as archive:
-            cwru = any(name in archive.files for name in CWRU_CHANNELS)
-        recording.fs_hz = fs_hint or (48000.0 if cwru else None)
+    _, rpm = _name_hints(path)
     if recording.shaft_hz is None and rpm is not None:
         recording.shaft_hz = rpm / 60.0
     return recording

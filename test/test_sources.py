@@ -38,6 +38,12 @@ def test_fs_override_and_cwru_style_npz(tmp_path):
     assert sources.read_input(path, channel='FE', fs_hz=48000.0).fs_hz == 48000.0
     with pytest.raises(InputFormatError, match='available channels'):
         sources.read_input(path, channel='BA')
+    # An assumed rate is said (a wrong one moves every line), a given one is not.
+    assert '12000 Hz assumed from its name' in rec.source
+    assert 'assumed' not in sources.read_input(path, fs_hz=12000.0).source
+    plain = tmp_path / 'drive_end.npz'
+    np.savez(plain, DE=np.arange(100.0))
+    assert '48000 Hz assumed from its CWRU channel names' in sources.read_input(plain).source
 
 
 def test_cwru_mat(tmp_path):

@@ -25,7 +25,7 @@ def run(args):
     result = estimate_recording(recording, **estimate_arguments(args))
     data = result.to_dict()
     read = {'channel': recording.channel, 'source': recording.source,
-            'duration_s': recording.duration_s}
+            'fs_hz': recording.fs_hz, 'duration_s': recording.duration_s}
     if args.json:
         print(json.dumps({**data, 'input': read}))
         return 0
