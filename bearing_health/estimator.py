@@ -74,7 +74,8 @@ class EstimatorOptions:
     the corrected size (:func:`bearing_health.sizing.exit_burst_delay_s`).
     ``off_speed_tolerance``: when nothing stands out within ``speed_tolerance``, the fault
     lines are searched again this far off, and a clear comb there warns that the given speed
-    looks wrong (:func:`_off_speed`; 0: no second search).
+    looks wrong (:func:`_off_speed`; 0: no second search; 8 % covers a 51.2 kHz record read
+    at 48 kHz, -6.3 %).
     """
 
     speed_tolerance: float = 0.015
@@ -93,7 +94,7 @@ class EstimatorOptions:
     max_ar_order: int = 40
     decide_aliasing: bool = True
     exit_delay: bool = True
-    off_speed_tolerance: float = 0.05
+    off_speed_tolerance: float = 0.08
 
 
 @dataclass
@@ -542,7 +543,7 @@ def _off_speed(found, shaft_hz, tolerance, notes, result):
                  f'{found.fault_type.replace("_", " ")} comb stands out at '
                  f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
                  f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '
-                 'speed (--rpm / shaft_hz); no fault type or size given')
+                 'speed (--rpm / shaft_hz) and sample rate (--fs); no fault type or size given')
     result.message = '; '.join(notes)
     return result
 

@@ -229,6 +229,14 @@ def test_a_speed_given_wrong_by_two_is_flagged_not_sized(spall, factor, word):
     assert res.extra['speed_check']['fitting_shaft_hz'] == pytest.approx(SHAFT_HZ)
 
 
+def test_a_51_2_khz_record_read_at_48_khz_says_the_speed_looks_wrong(spall):
+    # Every line 6.3 % low: outside the speed tolerance, inside the off-speed search.
+    res = estimate_recording(Recording(signal=spall.signal, fs_hz=48000.0, shaft_hz=SHAFT_HZ,
+                                       bearing=spall.bearing))
+    assert not res.fault_detected and res.level == 'WARN'
+    assert 'speed looks wrong' in res.message and 'sample rate (--fs)' in res.message
+
+
 def test_a_sample_rate_given_half_is_flagged_and_the_true_one_is_not(spall):
     # Half the sample rate halves every frequency: the comb looks twice the speed's.
     halved = Recording(signal=spall.signal, fs_hz=0.5 * FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
