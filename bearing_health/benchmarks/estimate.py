@@ -128,24 +128,26 @@ def _timing_errors_ms(res, truth):
 
 def _timing_table(rows, speeds, loads, fs_hz=51200.0):
     """
-    Print the event readings' timing errors per speed and load (1-4 mm), means over lengths.
+    Print the event readings' timing errors per speed and load (1-4 mm), over the lengths.
 
     Gap error = exit error - entry error - modelled exit delay: what the path model gets
-    wrong about the gap. At 3600 rpm one 51.2 kHz sample is 0.07 mm of a 2 mm spall's gap,
-    and the correction about doubles a gap error.
+    wrong about the gap, as the median over the lengths and the largest. At 3600 rpm one
+    51.2 kHz sample is 0.07 mm of a 2 mm spall's gap, and the correction about doubles it.
     """
-    print('  event timing against the simulated truth, 1-4 mm (mean over lengths of the '
-          'per-pass medians; ms, gap error also in samples)')
+    print('  event timing against the simulated truth, 1-4 mm (ms; medians over lengths of '
+          'the per-pass medians; gap error = exit - entry - delay, also in samples, and the '
+          'largest over lengths)')
     print(f'  {"rpm":>6} {"load N":>6} {"exit":>7} {"entry":>7} {"delay":>7} {"gap err":>7} '
-          f'{"samples":>7}')
+          f'{"samples":>7} {"largest":>7}')
     for rpm, load in itertools.product(speeds, loads):
         errors = np.array([r[7] for r in rows if r[1] == rpm and r[2] == load])
-        if not errors.size or not np.all(np.isfinite(errors)):
+        if not errors.size or not np.any(np.isfinite(errors[:, 0])):
             continue
-        exit_ms, entry_ms, delay_ms = errors.mean(axis=0)
-        gap_ms = exit_ms - entry_ms - delay_ms
+        gaps = errors[:, 0] - errors[:, 1] - errors[:, 2]
+        exit_ms, entry_ms, delay_ms = np.nanmedian(errors, axis=0)
+        gap_ms, worst_ms = np.nanmedian(gaps), gaps[np.nanargmax(np.abs(gaps))]
         print(f'  {rpm:6.0f} {load:6.0f} {exit_ms:+7.3f} {entry_ms:+7.3f} {delay_ms:7.3f} '
-              f'{gap_ms:+7.3f} {gap_ms * 1e-3 * fs_hz:+7.2f}')
+              f'{gap_ms:+7.3f} {gap_ms * 1e-3 * fs_hz:+7.2f} {worst_ms:+7.3f}')
 
 
 def _errors(rows):
