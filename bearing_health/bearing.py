@@ -204,6 +204,10 @@ class FaultFrequencies:
         return asdict(self)
 
 
+# The fastest shaft the fault frequencies are computed for, Hz (120 000 rpm).
+MAX_SHAFT_HZ = 2000.0
+
+
 def fault_frequencies(bearing, shaft_hz):
     """
     Kinematic fault frequencies of ``bearing`` at shaft speed ``shaft_hz`` (stationary outer).
@@ -211,7 +215,7 @@ def fault_frequencies(bearing, shaft_hz):
     FTF = fs/2 (1 - g), BPFO = Z FTF, BPFI = Z fs/2 (1 + g), BSF = dm fs / (2 d) (1 - g^2) with
     g = (d/dm) cos(alpha) [Harris & Kotzalas; Randall & Antoni 2011 eqs. 1-4].
     """
-    shaft_hz = require_range('shaft_hz', shaft_hz, 0.0, 2000.0)
+    shaft_hz = require_range('shaft_hz', shaft_hz, 0.0, MAX_SHAFT_HZ)
     g = bearing.diameter_ratio
     z = bearing.n_elements
     ftf = 0.5 * shaft_hz * (1.0 - g)

@@ -37,7 +37,9 @@ from collections import deque
 from dataclasses import dataclass
 import math
 
+from bearing_health.bearing import MAX_SHAFT_HZ
 from bearing_health.errors import InputFormatError, require_range
+from bearing_health.sizing import MAX_LOAD_N
 import numpy as np
 
 FORMAT_VERSION = 1
@@ -48,6 +50,9 @@ UNITS = {0: 'm/s^2', 1: 'g', 2: 'other'}
 DEFAULT_MAX_SAMPLES = 1 << 20
 MAX_SEQUENCE = 2 ** 53
 MAX_TIME_SEC = 1e12
+# The fastest sample rate a chunk may carry, Hz (a 10 MHz DAQ; a window of seconds beyond it
+# would not fit in memory).
+MAX_FS_HZ = 1e7
 
 (I_VERSION, I_SEQUENCE, I_SEC, I_NANOSEC, I_FS, I_SHAFT, I_LOAD, I_SENSOR, I_COUNT,
  I_UNITS) = range(HEADER_LENGTH)
@@ -286,18 +291,23 @@ def decode_chunk(msg, max_samples=DEFAULT_MAX_SAMPLES, check_finite=True):
                          integer=True)
     nanosec = _header_number(header, I_NANOSEC, 'start_time_nanosec', 0, 999_999_999,
                              integer=True)
-    fs_hz = _header_number(header, I_FS, 'fs_hz', 1e-9, 1e9)
+    fs_hz = _header_number(header, I_FS, 'fs_hz', 1.0, MAX_FS_HZ)
     sensor_id = _header_number(header, I_SENSOR, 'sensor_id', 0, MAX_SEQUENCE, integer=True)
     units = _header_number(header, I_UNITS, 'units', 0, 2, integer=True)
     shaft_hz = _header_optional(header, I_SHAFT)
-    if shaft_hz is not None and shaft_hz <= 0:
-        raise MalformedChunkError(BAD_HEADER, f'shaft_hz = {shaft_hz!r}: must be > 0 or NaN')
+    if shaft_hz is not None and not 0.0 < shaft_hz <= MAX_SHAFT_HZ:
+        raise MalformedChunkError(BAD_HEADER, f'shaft_hz = {shaft_hz!r}: must be in (0, '
+                                  f'{MAX_SHAFT_HZ:g}] Hz, or NaN (unknown)')
+    load_n = _header_optional(header, I_LOAD)
+    if load_n is not None and not 0.0 < load_n <= MAX_LOAD_N:
+        raise MalformedChunkError(BAD_HEADER, f'load_n = {load_n!r}: must be in (0, '
+                                  f'{MAX_LOAD_N:g}] N, or NaN (unknown)')
     samples = data[offset:]
     if check_finite and not np.isfinite(samples).all():
         bad = int(np.count_nonzero(~np.isfinite(samples)))
         raise MalformedChunkError(NON_FINITE, f'{bad} of {count} samples are NaN or infinite')
     return Chunk(samples=samples, fs_hz=fs_hz, start_time_ns=sec * 1_000_000_000 + nanosec,
-                 sequence=sequence, shaft_hz=shaft_hz, load_n=_header_optional(header, I_LOAD),
+                 sequence=sequence, shaft_hz=shaft_hz, load_n=load_n,
                  sensor_id=sensor_id, units=units, version=int(version))
 
 
@@ -353,6 +363,9 @@ class StreamCounters:
         Changes of sample rate (each resets the window).
     restarts : int
         Sequence numbers that went far backwards (source restarted; the window resets).
+    time_gaps : int
+        Consecutive chunks whose start times leave a hole (or overlap) of over half a chunk
+        and two samples: samples lost at the source (the window resets, nothing is spliced).
     malformed : int
         Messages rejected by :func:`decode_chunk`.
     malformed_by_reason : dict
@@ -370,6 +383,7 @@ class StreamCounters:
     out_of_order: int = 0
     fs_changes: int = 0
     restarts: int = 0
+    time_gaps: int = 0
     malformed: int = 0
     malformed_by_reason: dict = None
     last_malformed: str = ''
@@ -393,7 +407,8 @@ class ChunkAssembler:
     small re-order buffer (``reorder_depth`` chunks) for the missing ones; when the buffer is
     full the missing chunks are declared lost (a gap), the window restarts at the oldest
     buffered chunk and only contiguous data is ever returned. Duplicates and chunks that come
-    too late are dropped; a change of sample rate restarts the window.
+    too late are dropped; a change of sample rate, or a hole in the start times of
+    consecutive chunks, restarts the window.
 
     Parameters
     ----------
@@ -517,6 +532,12 @@ class ChunkAssembler:
             return 'appended' if sequence not in self._pending else 'buffered'
         return 'buffered'
 
+    def _time_gap(self, chunk):
+        # (half a chunk: a driver stamping arrival times jitters by less; two samples: rounding)
+        slack_ns = max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
+                       2.0 * self._tolerance_ns())
+        return abs(chunk.start_time_ns - self._end_ns) > slack_ns
+
     def _tolerance_ns(self):
         return round(1e9 / self.fs_hz) if self.fs_hz else 0
 
@@ -532,6 +553,9 @@ class ChunkAssembler:
     def _append(self, chunk):
         if self.fs_hz is not None and chunk.fs_hz != self.fs_hz:
             self.counters.fs_changes += 1
+            self._reset_window()
+        elif self._filled and self._time_gap(chunk):
+            self.counters.time_gaps += 1
             self._reset_window()
         self.fs_hz = chunk.fs_hz
         self._remember(chunk)

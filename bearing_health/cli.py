@@ -70,6 +70,10 @@ def main(argv=None):
         # The reader went away (e.g. `| head`): not an error of ours, and no traceback.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as error:  # (a file that cannot be written or read: one line, no traceback)
+        where = f': {error.filename}' if error.filename else ''
+        print(f'{PROG} {args.command}: error: {error.strerror or error}{where}', file=sys.stderr)
+        return 1
 
 
 if __name__ == '__main__':

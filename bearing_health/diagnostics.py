@@ -44,7 +44,7 @@ ESTIMATE_KEYS = (
     'defect_size_mm_corrected_long', 'detection_confidence', 'shaft_hz', 'bpfo_hz',
     'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg', 'element_spacing_deg')
 STREAM_KEYS = ('chunks_received', 'chunks_used', 'chunks_lost', 'gaps', 'duplicates',
-               'out_of_order', 'fs_changes', 'restarts', 'malformed')
+               'out_of_order', 'fs_changes', 'restarts', 'time_gaps', 'malformed')
 
 
 @dataclass(frozen=True)
@@ -207,12 +207,23 @@ def stream_summary(counters):
     if not counters:
         return ''
     parts = [f'{counters[key]} {key.replace("_", " ")}' for key in
-             ('chunks_lost', 'duplicates', 'out_of_order', 'fs_changes', 'restarts')
+             ('chunks_lost', 'duplicates', 'out_of_order', 'fs_changes', 'restarts',
+              'time_gaps')
              if counters.get(key)]
     if counters.get('malformed'):
         last = counters.get('last_malformed', '').split(':')[0]
         parts.append(f'{counters["malformed"]} malformed (last: {last})')
+    late = counters.get('out_of_order', 0)
+    if late >= 10 and late >= 0.2 * counters.get('chunks_received', 0):
+        # (two sources on one topic and sensor id interleave their sequence numbers)
+        parts.append('two publishers with one sensor_id? (set sensor_id on each)')
     return ', '.join(parts)
+
+
+def _loses_data(counters):
+    """Whether a counters dict shows chunks lost, rejected or cut off from the window."""
+    return bool(counters) and any(counters.get(key) for key in (
+        'chunks_lost', 'gaps', 'fs_changes', 'restarts', 'time_gaps', 'malformed'))
 
 
 def stream_values(counters):
@@ -320,7 +331,8 @@ class BearingMonitor:
             message = (f'no vibration data for {now_s - self.last_data_s:.1f} s '
                        f'(stale_timeout_s {timeout:g})')
         elif self.estimate is None:
-            level = OK
+            # (a stream that loses data may never fill a window: not a healthy-looking OK)
+            level = WARN if _loses_data(counters) else OK
             message = 'collecting data'
             if filled_s is not None and window_s:
                 message += f': {filled_s:.2f} of {window_s:.2f} s'

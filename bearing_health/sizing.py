@@ -32,6 +32,8 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.81
 ENTRY_MARKERS = ('completion', 'onset')
+# The largest radial load the deflections are solved for, N.
+MAX_LOAD_N = 1e7
 # Shallowest spall floor the size uncertainty allows for when the depth is not given: the
 # free-flight drop of a long spall's element can be stopped by the floor (A3), which timing
 # does not see; an early spall is about 0.1 mm deep.
@@ -70,7 +72,7 @@ def operating_deflections(bearing, load_n, defect_centre_angle_rad=0.0):
     centre) carries Q_j with approach delta_j; with that element unloaded the inner ring descends
     a further Delta_ir.
     """
-    load_n = require_range('load_n', load_n, 0.0, 1e7, low_inclusive=False)
+    load_n = require_range('load_n', load_n, 0.0, MAX_LOAD_N, low_inclusive=False)
     from bearing_health import quasistatic
     from bearing_health.defect import OuterRaceDefect
     intact = quasistatic.solve_equilibrium(bearing, load_n, cage_angle_rad=defect_centre_angle_rad)

@@ -10,6 +10,7 @@ the speed from an ``RPM`` variable or a leading ``1797_`` in the file name.
 
 import csv
 import math
+import os
 from pathlib import Path
 import re
 
@@ -284,6 +285,8 @@ def check_output_path(path):
     path = Path(path)
     if not path.parent.is_dir():
         raise InputFormatError(f'--out {path}: folder {path.parent} does not exist')
+    if not os.access(path.parent, os.W_OK):
+        raise InputFormatError(f'--out {path}: folder {path.parent} is not writable')
     if path.suffix.lower() not in RECORDING_SUFFIXES and path.exists():
         raise ParameterError('out', str(path), 'must not exist yet (rosbag2 creates the folder)')
     if path.suffix.lower() in RECORDING_SUFFIXES and path.is_dir():

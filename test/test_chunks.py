@@ -77,6 +77,12 @@ def _tamper(header=None, offset=None, dims=None, data=None):
     ({'header': {chunks.I_SEQUENCE: -1.0}}, chunks.BAD_HEADER),
     ({'header': {chunks.I_SEQUENCE: 1.5}}, chunks.BAD_HEADER),
     ({'header': {chunks.I_NANOSEC: 1e9}}, chunks.BAD_HEADER),
+    # (beyond what the estimator takes: a window of seconds at 1 GHz would not fit in memory,
+    # a shaft over 2 kHz or a load of zero would fail every estimate)
+    ({'header': {chunks.I_FS: 1e9}}, chunks.BAD_HEADER),
+    ({'header': {chunks.I_SHAFT: 5000.0}}, chunks.BAD_HEADER),
+    ({'header': {chunks.I_LOAD: 0.0}}, chunks.BAD_HEADER),
+    ({'header': {chunks.I_LOAD: -2000.0}}, chunks.BAD_HEADER),
     ({'header': {chunks.HEADER_LENGTH + 7: math.nan}}, chunks.NON_FINITE),
     ({'header': {chunks.HEADER_LENGTH: math.inf}}, chunks.NON_FINITE),
 ])
@@ -160,6 +166,20 @@ def test_assembler_duplicates_fs_change_and_restart():
     assert assembler.push(make_chunk(0, start_ns=10**10)) == 'restart'
     assert assembler.counters.restarts == 1 and assembler.filled_samples == 100
     assert assembler.counters.duplicates == 1
+
+
+def test_assembler_a_hole_in_the_start_times_restarts_the_window():
+    # Contiguous sequence numbers, but 0.25 s missing between chunks 1 and 2 (samples lost
+    # at the DAQ): the window holds only what follows the hole, nothing spliced.
+    assembler = ChunkAssembler(window_samples=10_000, reorder_depth=0)
+    step_ns = round(100 / FS * 1e9)
+    assembler.push(make_chunk(0))
+    assembler.push(make_chunk(1, start_ns=step_ns + 3000))  # (stamp jitter: no hole)
+    assert assembler.counters.time_gaps == 0 and assembler.filled_samples == 200
+    assembler.push(make_chunk(2, start_ns=2 * step_ns + 250_000_000))
+    assembler.push(make_chunk(3, start_ns=3 * step_ns + 250_000_000))
+    assert assembler.counters.time_gaps == 1 and assembler.counters.chunks_lost == 0
+    np.testing.assert_array_equal(assembler.window()[0], np.repeat([2.0, 3.0], 100))
 
 
 def test_assembler_rejects_count_reasons():

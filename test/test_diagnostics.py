@@ -53,6 +53,14 @@ def test_monitor_life_cycle():
     monitor.data_received(103.0)
     collecting = monitor.status(103.1, filled_s=0.4, window_s=1.0)
     assert collecting.level == OK and '0.40 of 1.00 s' in collecting.message
+    # A stream that loses data may never fill the window: no healthy-looking OK meanwhile.
+    for problem in ('chunks_lost', 'time_gaps', 'malformed'):
+        losing = monitor.status(103.1, counters={'chunks_received': 9, problem: 3},
+                                filled_s=0.0, window_s=1.0)
+        assert losing.level == WARN and problem.replace('_', ' ') in losing.message
+    # Half the chunks out of order: two sources interleave on one topic and sensor id.
+    mixed = monitor.status(103.1, counters={'chunks_received': 500, 'out_of_order': 250})
+    assert 'two publishers with one sensor_id?' in mixed.message
     counters = {'chunks_received': 12, 'chunks_lost': 2, 'malformed': 1,
                 'malformed_by_reason': {'non_finite': 1},
                 'last_malformed': 'non_finite: 3 of 4096 samples are NaN or infinite'}

@@ -361,6 +361,49 @@ def test_estimator_parameters_reject_invalid_values_and_keep_old_ones(context):
 
 
 @pytest.mark.ros
+def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
+        context, monkeypatch):
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes import defect_estimator as module
+    node = module.DefectEstimator(context=context, parameter_overrides=[
+        Parameter('window_s', value=120.0), Parameter('period_s', value=600.0)])
+    try:
+        # One chunk at 5 MHz would need a 600-million-sample window: refused and counted
+        # (it had raised MemoryError in the callback and killed the node).
+        node._on_chunk(chunks.encode_chunk(np.ones(64), 5e6, types=_message_types()))
+        counters = node.assembler.counters
+        assert counters.malformed == 1 and 'lower window_s' in counters.last_malformed
+        # An estimate that fails is ERROR, not "no defect detected"; and a period lowered at
+        # runtime applies at once, not after the old 600 s.
+
+        def failing(recording, **kwargs):
+            if recording.source == node.subscription.topic_name:
+                raise ValueError('boom')
+            return estimate_recording(recording, **kwargs)
+        monkeypatch.setattr(module, 'estimate_recording', failing)
+        assert node.set_parameters([Parameter('window_s', value=0.1),
+                                    Parameter('period_s', value=0.05)])[0].successful
+        for sequence in range(4):
+            node._on_chunk(chunks.encode_chunk(np.random.default_rng(sequence).normal(size=2048),
+                                               FS, start_time_ns=round(sequence * 2048e9 / FS),
+                                               sequence=sequence, shaft_hz=30.0,
+                                               types=_message_types()))
+        deadline = time.monotonic() + 60.0
+        while node.monitor.estimate is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        status = node.current_status()
+        assert status.level == ERROR and 'estimator failed: boom' in status.message
+    finally:
+        node.close()
+        node.destroy_node()
+
+
+def _message_types():
+    import std_msgs.msg
+    return std_msgs.msg
+
+
+@pytest.mark.ros
 def test_source_live_changes_reach_the_simulator(context):
     from rclpy.parameter import Parameter
     pytest.importorskip('bearing_health.dynamics')
@@ -378,6 +421,43 @@ def test_source_live_changes_reach_the_simulator(context):
         result = node.set_parameters([Parameter('shaft_rpm', value=-5.0)])[0]
         assert not result.successful and node.simulator.params.shaft_rpm == 1200.0
         assert not node.set_parameters([Parameter('mode', value='relay')])[0].successful
+    finally:
+        node.close()
+        node.destroy_node()
+
+
+@pytest.mark.ros
+def test_source_goes_back_to_the_last_point_that_simulated_after_a_failing_change(context):
+    from rclpy.parameter import Parameter
+    pytest.importorskip('bearing_health.dynamics')
+    from bearing_health.nodes.vibration_source import VibrationSource
+    node = VibrationSource(context=context, parameter_overrides=[
+        Parameter('chunk_samples', value=1024), Parameter('rate_factor', value=100.0)])
+    try:
+        deadline = time.monotonic() + 60.0
+        while node.sequence < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        # Valid parameters, but the inner ring runs away in the model (a 60 mm spall 20 mm
+        # deep at 30000 rpm): the stream had stopped for good while the node ran on and took
+        # every later change. It goes back to its start-up point.
+        assert node.set_parameters_atomically([
+            Parameter('defect_length_mm', value=60.0), Parameter('defect_depth_mm', value=20.0),
+            Parameter('shaft_rpm', value=30000.0)]).successful
+        while node.get_parameter('shaft_rpm').value != 1800.0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert node.get_parameter('defect_length_mm').value == 2.0
+        assert node.simulator.params.shaft_rpm == 1800.0
+        published = node.sequence
+        while node.sequence < published + 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert node.sequence >= published + 3 and not node.finished.is_set()
+        # duration_s applies at runtime (it had been read once, at the start).
+        assert node.set_parameters([Parameter('rate_factor', value=1.0)])[0].successful
+        target = node.samples_published + 16384  # (0.3 s ahead at real-time pace)
+        assert node.set_parameters([Parameter('duration_s', value=target / FS)])[0].successful
+        while not node.finished.is_set() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert node.samples_published == target
     finally:
         node.close()
         node.destroy_node()

@@ -18,13 +18,15 @@ import time
 
 from bearing_health import bearing as bearing_module
 from bearing_health import chunks, diagnostics
-from bearing_health.chunks import ChunkAssembler, MalformedChunkError
+from bearing_health.bearing import MAX_SHAFT_HZ
+from bearing_health.chunks import ChunkAssembler, MalformedChunkError, OVERSIZED
 from bearing_health.diagnostics import BearingMonitor, DiagnosticThresholds
 from bearing_health.errors import BearingHealthError
-from bearing_health.estimator import estimate_recording
+from bearing_health.estimator import estimate_recording, LEVEL_ERROR
 from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare,
                                           DIAGNOSTICS_QOS, rejected, run_node)
 from bearing_health.recording import Recording
+from bearing_health.sizing import MAX_LOAD_N
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
@@ -33,6 +35,8 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 LEVEL_BYTES = {diagnostics.OK: DiagnosticStatus.OK, diagnostics.WARN: DiagnosticStatus.WARN,
                diagnostics.ERROR: DiagnosticStatus.ERROR,
                diagnostics.STALE: DiagnosticStatus.STALE}
+# The most samples a window may hold (2**26: 512 MiB of float64; 120 s at 559 kHz).
+MAX_WINDOW_SAMPLES = 1 << 26
 ESTIMATE_FIELDS = ('defect_size_mm', 'uncertainty_mm', 'defect_size_mm_baseline',
                    'detection_confidence', 'shaft_hz', 'bpfo_hz', 'fault_detected',
                    'beyond_one_spacing', 'level', 'last_sequence')
@@ -68,9 +72,10 @@ class DefectEstimator(Node):
         stale = declare(self, 'stale_timeout_s', 3.0, 'STALE without data for this long, s',
                         0.1, 600.0)
         self.shaft_rpm = declare(self, 'shaft_rpm', 0.0,
-                                 'shaft speed override, rpm (0 = from the chunks)', 0.0, 1e6)
+                                 'shaft speed override, rpm (0 = from the chunks)', 0.0,
+                                 60.0 * MAX_SHAFT_HZ)
         self.load_n = declare(self, 'radial_load_n', 0.0,
-                              'radial load override, N (0 = from the chunks)', 0.0, 1e8)
+                              'radial load override, N (0 = from the chunks)', 0.0, MAX_LOAD_N)
         self.max_chunk_samples = declare(self, 'max_chunk_samples', 262144,
                                          'larger chunks are rejected (oversized)', 1, 1 << 24)
         reorder = declare(self, 'reorder_depth', 4,
@@ -162,6 +167,14 @@ class DefectEstimator(Node):
         if self.sensor_id >= 0 and chunk.sensor_id != self.sensor_id:
             self.ignored_other_sensor += 1
             return
+        if self.window_s * chunk.fs_hz > MAX_WINDOW_SAMPLES:
+            error = MalformedChunkError(OVERSIZED, f'fs_hz = {chunk.fs_hz:g} Hz: a '
+                                        f'{self.window_s:g} s window would hold over '
+                                        f'{MAX_WINDOW_SAMPLES} samples (lower window_s)')
+            with self._lock:
+                self.assembler.reject(error)
+            self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+            return
         with self._lock:
             assembler = self.assembler
             if assembler.fs_hz is None:
@@ -198,12 +211,14 @@ class DefectEstimator(Node):
 
     def _estimate_loop(self):
         warm_up(estimate_recording, self.bearing)
-        deadline = time.monotonic()
+        last = time.monotonic()
         while not self._stop.is_set():
-            deadline += self.period_s
-            if self._stop.wait(max(0.0, deadline - time.monotonic())):
+            # (short waits: a period changed at runtime applies at once, not after the old one)
+            if self._stop.wait(min(0.05, max(0.0, last + self.period_s - time.monotonic()))):
                 break
-            deadline = max(deadline, time.monotonic() - self.period_s)
+            if time.monotonic() < last + self.period_s:
+                continue
+            last = max(last + self.period_s, time.monotonic() - self.period_s)
             taken = self._take_window()
             if taken is None:
                 continue
@@ -214,7 +229,9 @@ class DefectEstimator(Node):
                                             shaft_hz=recording.shaft_hz,
                                             load_n=recording.load_n).to_dict()
             except Exception as error:  # noqa: B902 - report, never die
-                result = {'fault_detected': False, 'message': f'estimator failed: {error}'}
+                # (ERROR: a window that could not be analysed is no healthy bearing)
+                result = {'fault_detected': False, 'level': LEVEL_ERROR,
+                          'message': f'estimator failed: {error}'}
                 self.get_logger().error(result['message'])
             info['estimate_time_ms'] = (time.perf_counter() - started) * 1e3
             with self._lock:

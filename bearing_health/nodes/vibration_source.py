@@ -19,13 +19,16 @@ import time
 
 from bearing_health import bearing as bearing_module
 from bearing_health import chunks
+from bearing_health.bearing import MAX_SHAFT_HZ
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics.params import SENSOR_NOISE_FLOOR_M_S2
-from bearing_health.errors import BearingHealthError
+from bearing_health.errors import BearingHealthError, SimulationError
 from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare, flush,
                                           rejected, run_node)
+from bearing_health.sizing import MAX_LOAD_N
 import numpy as np
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 import std_msgs.msg
 from std_msgs.msg import Float64MultiArray
 
@@ -99,10 +102,10 @@ class VibrationSource(Node):
         self.units_code = {name: code for code, name in chunks.UNITS.items()}[units]
         self.relay_shaft_rpm = declare(self, 'relay_shaft_rpm', 0.0,
                                        'shaft speed of the relayed signal, rpm (0 = from '
-                                       'the file)', 0.0, 1e6)
+                                       'the file)', 0.0, 60.0 * MAX_SHAFT_HZ)
         self.relay_load_n = declare(self, 'relay_load_n', 0.0,
                                     'radial load of the relayed signal, N (0 = from the file)',
-                                    0.0, 1e8)
+                                    0.0, MAX_LOAD_N)
         self._lock = threading.Lock()
         self.bearing = bearing_module.preset(self.bearing_key)
         self.simulator = None
@@ -112,6 +115,7 @@ class VibrationSource(Node):
             self.simulator = self._make_simulator()
         else:
             self.recording = self._load_recording()
+        self._startup_point = self._live_point()  # (where to go back if the model fails)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.publisher = self.create_publisher(Float64MultiArray, 'vibration', CHUNK_QOS)
         self.sequence = 0
@@ -158,10 +162,6 @@ class VibrationSource(Node):
             from bearing_health.sources import read_input
             recording = read_input(path, channel=self.channel or None,
                                    fs_hz=self.input_fs_hz or None)
-        if self.relay_shaft_rpm > 0:
-            recording.shaft_hz = self.relay_shaft_rpm / 60.0
-        if self.relay_load_n > 0:
-            recording.load_n = self.relay_load_n
         self.get_logger().info(
             f'relaying {recording.duration_s:.2f} s of {recording.source} at '
             f'{recording.fs_hz:g} Hz x{self.rate_factor:g}{" (loop)" if self.loop else ""}')
@@ -185,7 +185,11 @@ class VibrationSource(Node):
             if self.loop and samples.size < count:
                 extra = signal[:count - samples.size]
                 samples = np.concatenate((samples, extra))
-            return samples, self.recording.shaft_hz, self.recording.load_n
+            # (the overrides are read per chunk: a change at runtime applies at once)
+            shaft_hz = (self.relay_shaft_rpm / 60.0 if self.relay_shaft_rpm > 0
+                        else self.recording.shaft_hz)
+            load_n = self.relay_load_n if self.relay_load_n > 0 else self.recording.load_n
+            return samples, shaft_hz, load_n
 
     @property
     def sample_rate_hz(self):
@@ -202,7 +206,6 @@ class VibrationSource(Node):
         try:
             self._wait_for_subscribers()
             fs_hz = self.sample_rate_hz
-            limit = round(self.duration_s * fs_hz) if self.duration_s > 0 else None
             produced = 0
             ready = None
             start_ns = wall0 = None
@@ -210,9 +213,13 @@ class VibrationSource(Node):
             warned = False
             while not self._stop.is_set():
                 count = self.chunk_samples
-                if limit is not None:
-                    count = min(count, limit - produced)
-                ready = self._next_samples(count) if count > 0 else None
+                if self.duration_s > 0:  # (read per chunk: a change at runtime applies)
+                    count = min(count, round(self.duration_s * fs_hz) - produced)
+                try:
+                    ready = self._next_samples(count) if count > 0 else None
+                except SimulationError as error:
+                    self._recover(error)
+                    continue
                 if ready is None:
                     break
                 produced += ready[0].size
@@ -253,6 +260,29 @@ class VibrationSource(Node):
                 flush([self.publisher])
                 self.context.try_shutdown()
 
+    def _recover(self, error):
+        """
+        Go back to the start-up operating point when the model fails after live changes.
+
+        The model's state is lost (it ran away): a fresh simulator starts at the point the
+        node started with (it simulated then) and the parameters are set back, so the stream
+        goes on (its time stamps stay continuous). At that point already, the error stands.
+        """
+        start = self._startup_point
+        if start == self._live_point():
+            raise error
+        self.get_logger().error(f'stopped simulating after live changes ({error}); back to '
+                                f'the start-up point {start}')
+        with self._lock:
+            for name, value in start.items():
+                setattr(self, name, value)
+            self.simulator = self._make_simulator()
+        self.set_parameters_atomically([Parameter(name, value=value)
+                                        for name, value in start.items()])
+
+    def _live_point(self):
+        return {name: getattr(self, name) for name in LIVE_SIMULATION}
+
     # -- parameters ---------------------------------------------------------------------
     def _on_parameters(self, parameters):
         values = {parameter.name: parameter.value for parameter in parameters}
@@ -261,21 +291,27 @@ class VibrationSource(Node):
             if reason:
                 return rejected(reason)
         live = {name: values.get(name, getattr(self, name)) for name in LIVE_SIMULATION}
-        if self.simulator is not None and any(name in values for name in LIVE_SIMULATION):
-            try:
-                defect = self._defect(live['defect_length_mm'], live['defect_depth_mm'],
-                                      live['defect_angle_deg'])
-                with self._lock:
+        if self.simulator is None and any(name in values for name in LIVE_SIMULATION):
+            names = ', '.join(sorted(set(values) & set(LIVE_SIMULATION)))
+            return rejected(f'{names}: simulate-mode parameters; in relay mode set '
+                            'relay_shaft_rpm / relay_load_n')
+        # (the attributes change with the model, under one lock: a chunk that fails at once
+        # must see the point it failed at)
+        with self._lock:
+            if self.simulator is not None and any(name in values for name in LIVE_SIMULATION):
+                try:
+                    defect = self._defect(live['defect_length_mm'], live['defect_depth_mm'],
+                                          live['defect_angle_deg'])
                     self.simulator.update(shaft_rpm=live['shaft_rpm'],
                                           radial_load_n=live['radial_load_n'], defect=defect)
-            except BearingHealthError as error:
-                return rejected(str(error))
-            self.get_logger().info(
-                f'live change: {live["shaft_rpm"]:g} rpm, {live["radial_load_n"]:g} N, spall '
-                f'{live["defect_length_mm"]:g} mm')
-        for name, value in values.items():
-            if hasattr(self, name) and name != 'mode':
-                setattr(self, name, value)
+                except BearingHealthError as error:
+                    return rejected(str(error))
+                self.get_logger().info(
+                    f'live change: {live["shaft_rpm"]:g} rpm, {live["radial_load_n"]:g} N, '
+                    f'spall {live["defect_length_mm"]:g} mm')
+            for name, value in values.items():
+                if hasattr(self, name) and name != 'mode':
+                    setattr(self, name, value)
         return accepted()
 
     def close(self):
