@@ -46,6 +46,8 @@ OFF_SPEED_MARGIN_DB = 6.0
 # shaft turns at half the given speed (simulated: -1.6..+1.3 dB then, -23 dB at the right speed;
 # the CWRU outer-race records -29 dB).
 HALF_ORDER_MARGIN_DB = 6.0
+# Stretches of a record looked at for a comb its whole smears (a speed that varies).
+DRIFT_STRETCHES = 4
 # Odd BPFO harmonics that do not stand out, this far (dB) under even ones that do, say it turns
 # at twice the given speed (simulated: 21-30 dB then; at the right speed at most 9.7 dB, a 9 mm
 # spall on the nu209 whose gap is half a period).
@@ -285,6 +287,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                    for _, _, spectrum_b in decisions), key=_best_score)
         if off.fault_type != det.NONE:
             return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
+        drift = _speed_drift(whitened, fs, kurt.band_hz, bearing, shaft_hz, max_env_hz, opt)
+        if drift is not None:
+            return _varying_speed(drift, shaft_hz, notes, result)
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -591,6 +596,64 @@ def _octave_speed(decision, factor, shaft_hz, notes, result):
                  f'at {"half" if factor < 1.0 else "twice"} that ({60.0 * fit_hz:.0f} rpm); '
                  'check the given speed (--rpm / shaft_hz) and sample rate (--fs); no fault '
                  'type or size given')
+    result.message = '; '.join(notes)
+    return result
+
+
+def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
+    """
+    Return the :class:`~bearing_health.detection.Detection` of each stretch, or None.
+
+    A shaft that speeds up or slows down by a few % over the record smears every fault line
+    of its envelope spectrum (the fourth BPFO harmonic of a 4 % ramp at 1800 rpm spreads over
+    17 Hz) until none stands out: a faulty bearing had read OK. Each of
+    :data:`DRIFT_STRETCHES` stretches (of 8 passes at least) holds a near-steady speed; the
+    same fault family
+    standing out (with the off-speed search's margin) in at least two of them, at fitted
+    speeds further apart than the speed tolerance, says the speed varies.
+    """
+    size = whitened.size // DRIFT_STRETCHES
+    if size / fs * fault_frequencies(bearing, shaft_hz).bpfo_hz < ev.MIN_PASSES:
+        return None
+    found = []
+    for k in range(DRIFT_STRETCHES):
+        part = whitened[k * size:(k + 1) * size]
+        env, env_fs = sig.squared_envelope_decimated(sp_fft.rfft(part), size, fs, band_hz,
+                                                     max_env_hz)
+        freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
+        spectrum = (freqs, amp, det.relative_db(freqs, amp, bearing, shaft_hz))
+        found.append(_detect(spectrum, bearing, shaft_hz, opt.off_speed_tolerance,
+                             opt.detection_threshold_db + OFF_SPEED_MARGIN_DB))
+    kinds = [d.fault_type for d in found if d.fault_type != det.NONE]
+    if not kinds:
+        return None
+    kind = max(set(kinds), key=kinds.count)
+    scales = [d.scale for d in found if d.fault_type == kind]
+    if len(scales) < 2 or max(scales) - min(scales) <= opt.speed_tolerance:
+        return None
+    return [d if d.fault_type == kind else None for d in found]
+
+
+def _varying_speed(drift, shaft_hz, notes, result):
+    """
+    Warn that a fault comb stands out in stretches of the record whose speeds differ.
+
+    No fault type or size is given (the events need a steady pass period); the level is WARN.
+    """
+    kind = next(d.fault_type for d in drift if d is not None)
+    rpms = [60.0 * shaft_hz * d.scale for d in drift if d is not None]
+    result.fault_detected = False
+    result.fault_type = det.NONE
+    result.detection_confidence = 0.0
+    result.level = LEVEL_WARN
+    result.extra['speed_check'] = {
+        'fitting_fault_type': kind, 'stretch_rpm': [None if d is None else
+                                                    60.0 * shaft_hz * d.scale for d in drift]}
+    notes.append(f'no fault line stands out over the whole record, but a '
+                 f'{kind.replace("_", " ")} comb does in {len(rpms)} of {len(drift)} '
+                 f'stretches of it, at {min(rpms):.0f}-{max(rpms):.0f} rpm: the speed varies '
+                 f'over the record and smears the lines; analyse a steadier stretch (or shorter '
+                 f'windows, window_s) or order-track it; no fault type or size given')
     result.message = '; '.join(notes)
     return result
 

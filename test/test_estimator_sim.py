@@ -7,10 +7,12 @@ the entry-to-first-exit-contact angle is a large fraction of the defect angle).
 """
 
 import itertools
+import math
 
 from bearing_health.bearing import preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.estimator import estimate_recording
+from bearing_health.recording import Recording
 import numpy as np
 import pytest
 
@@ -263,3 +265,27 @@ def test_a_few_passes_decide_nothing_about_one_spacing():
     res = estimate_recording(dynamics.simulate(params, 0.3))
     assert res.beyond_one_spacing is False and res.defect_size_mm == pytest.approx(2.0, rel=0.1)
     assert 'usable passes (need 16)' in res.message
+
+
+def test_a_speed_that_varies_over_the_record_is_said_not_ok():
+    # 1800 -> 1872 rpm over 1 s smears every line of the whole record's envelope spectrum: a
+    # 2 mm spall had read "no bearing fault signature", OK. Its stretches still show the comb.
+    def ramp(defect_mm, top_rpm):
+        sim = dynamics.Simulator(dynamics.SimulationParams(
+            defect=OuterRaceDefect.from_mm(defect_mm, 0.3) if defect_mm else None,
+            shaft_rpm=1800.0, radial_load_n=2000.0, noise_rms_m_s2=0.05, seed=0))
+        pieces = []
+        for step in range(20):
+            sim.update(shaft_rpm=1800.0 + (top_rpm - 1800.0) * step / 19)
+            pieces.append(sim.next_chunk(2560).signal)
+        return Recording(signal=np.concatenate(pieces), fs_hz=51200.0,
+                         shaft_hz=0.5 * (1800.0 + top_rpm) / 60.0, load_n=2000.0)
+    res = estimate_recording(ramp(2.0, 1872.0))
+    assert res.level == 'WARN' and not res.fault_detected and math.isnan(res.defect_size_mm)
+    assert 'the speed varies over the record' in res.message
+    rpms = [r for r in res.extra['speed_check']['stretch_rpm'] if r is not None]
+    # (rising, as the ramp; a percent under the stretch's mean speed: the elements' slip)
+    assert len(rpms) >= 2 and rpms == sorted(rpms) and 1770.0 < min(rpms) < max(rpms) < 1875.0
+    # A healthy bearing on the same ramp stays OK; a steadier one is sized as before.
+    assert estimate_recording(ramp(0.0, 1872.0)).level == 'OK'
+    assert estimate_recording(ramp(2.0, 1836.0)).defect_size_mm == pytest.approx(2.0, rel=0.1)
