@@ -263,3 +263,59 @@ def preset(name, radial_clearance_m=None):
     if radial_clearance_m is not None:
         bearing = bearing.with_clearance(radial_clearance_m)
     return bearing
+
+
+# Catalogue-unit geometry that overrides a preset's (:func:`custom_geometry`).
+GEOMETRY_FIELDS = ('elements', 'element_diameter_mm', 'pitch_diameter_mm', 'contact_angle_deg',
+                   'roller_length_mm', 'clearance_um')
+
+
+def custom_geometry(base, source='given geometry', **catalogue):
+    """
+    Return ``base`` with the geometry given in catalogue units (:data:`GEOMETRY_FIELDS`).
+
+    None keeps the base's value; any change but the clearance names the bearing 'custom'.
+    Raises :class:`ParameterError` naming an unknown field or a value out of its range.
+    """
+    unknown = set(catalogue) - set(GEOMETRY_FIELDS)
+    if unknown:
+        raise ParameterError(sorted(unknown)[0], catalogue[sorted(unknown)[0]],
+                             f'geometry fields are {", ".join(GEOMETRY_FIELDS)}')
+    scale = {'elements': ('n_elements', 1.0), 'element_diameter_mm': ('element_diameter_m', 1e-3),
+             'pitch_diameter_mm': ('pitch_diameter_m', 1e-3),
+             'contact_angle_deg': ('contact_angle_rad', math.pi / 180.0),
+             'roller_length_mm': ('roller_length_m', 1e-3),
+             'clearance_um': ('radial_clearance_m', 1e-6)}
+    changes = {scale[key][0]: value * scale[key][1] for key, value in catalogue.items()
+               if value is not None}
+    if not changes:
+        return base
+    if 'n_elements' in changes:
+        changes['n_elements'] = catalogue['elements']  # (an integer, checked as one)
+    fields = base.to_dict()
+    fields.update(changes)
+    if any(key != 'radial_clearance_m' for key in changes):
+        fields['name'] = 'custom'
+        fields['source'] = source
+    return BearingGeometry(**fields)
+
+
+def parse_geometry(text):
+    """
+    Return the catalogue fields of ``'key=value,...'`` (:data:`GEOMETRY_FIELDS`); '' gives {}.
+
+    Raises :class:`ParameterError` naming the item that is no ``field=number``.
+    """
+    fields = {}
+    for item in filter(None, (part.strip() for part in str(text).split(','))):
+        key, sep, value = item.partition('=')
+        key = key.strip()
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not sep or key not in GEOMETRY_FIELDS or not math.isfinite(number):
+            raise ParameterError('bearing_geometry', item,
+                                 f'field=number items of {", ".join(GEOMETRY_FIELDS)}')
+        fields[key] = int(number) if key == 'elements' and number.is_integer() else number
+    return fields

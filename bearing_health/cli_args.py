@@ -4,7 +4,6 @@ import argparse
 import re
 
 from bearing_health import bearing as bearing_module
-from bearing_health.bearing import preset
 from bearing_health.errors import describe_range
 
 
@@ -47,9 +46,11 @@ def topic_name(text):
 def add_bearing_arguments(parser, default=bearing_module.DEFAULT_PRESET):
     """Options that choose a bearing: a preset, or explicit geometry overriding it."""
     group = parser.add_argument_group('bearing')
+    fallback = (f'default {default}' if default else
+                f"default: the file's, else {bearing_module.DEFAULT_PRESET}")
     group.add_argument('--bearing', default=default,
-                       help=f'preset name ({", ".join(sorted(bearing_module.PRESETS))}); '
-                            'explicit geometry options below override it')
+                       help=f'preset name ({", ".join(sorted(bearing_module.PRESETS))}; '
+                            f'{fallback}); explicit geometry options below override it')
     group.add_argument('--elements', type=number(3, 200, integer=True), default=None,
                        help='number of rolling elements')
     group.add_argument('--element-diameter-mm', type=number(0, low_inclusive=False), default=None,
@@ -66,34 +67,19 @@ def add_bearing_arguments(parser, default=bearing_module.DEFAULT_PRESET):
 
 def bearing_from_args(args):
     """Return the BearingGeometry the bearing options describe (BearingHealthError if bad)."""
-    base = bearing_module.preset(args.bearing)
-    explicit = {
-        'n_elements': args.elements,
-        'element_diameter_m': None if args.element_diameter_mm is None
-        else args.element_diameter_mm * 1e-3,
-        'pitch_diameter_m': None if args.pitch_diameter_mm is None
-        else args.pitch_diameter_mm * 1e-3,
-        'contact_angle_rad': None if args.contact_angle_deg is None
-        else args.contact_angle_deg * 3.141592653589793 / 180.0,
-        'roller_length_m': None if args.roller_length_mm is None
-        else args.roller_length_mm * 1e-3,
-        'radial_clearance_m': None if args.clearance_um is None else args.clearance_um * 1e-6,
-    }
-    changes = {key: value for key, value in explicit.items() if value is not None}
-    if not changes:
-        return base
-    fields = base.to_dict()
-    fields.update(changes)
-    if any(key != 'radial_clearance_m' for key in changes):
-        fields['name'] = 'custom'
-        fields['source'] = 'command-line geometry'
-    return bearing_module.BearingGeometry(**fields)
+    return bearing_module.custom_geometry(
+        bearing_module.preset(args.bearing or bearing_module.DEFAULT_PRESET),
+        source='command-line geometry',
+        **{name: getattr(args, name) for name in bearing_module.GEOMETRY_FIELDS})
+
+
+def _geometry_given(args):
+    return any(getattr(args, name) is not None for name in bearing_module.GEOMETRY_FIELDS)
 
 
 def add_recording_arguments(parser):
     """Declare the options that describe a recording (estimate, report and trend share them)."""
-    parser.add_argument('--bearing', default=None,
-                        help="bearing preset (6205, 6203, nu209); default: the file's, else 6205")
+    add_bearing_arguments(parser, default=None)
     parser.add_argument('--rpm', type=number(0, 120000, low_inclusive=False), default=None,
                         help="shaft speed, rpm (default: the file's; without one, no fault type)")
     parser.add_argument('--load-n', type=number(0, 1e7, low_inclusive=False), default=None,
@@ -109,7 +95,8 @@ def add_recording_arguments(parser):
 def estimate_arguments(args):
     """Return the ``estimate_recording`` keyword arguments the input options give."""
     options = {
-        'bearing': preset(args.bearing) if args.bearing else None,
+        # (a preset, or the geometry of a bearing that is none: the file's otherwise)
+        'bearing': bearing_from_args(args) if args.bearing or _geometry_given(args) else None,
         'shaft_hz': None if args.rpm is None else args.rpm / 60.0,
         'load_n': args.load_n,
     }

@@ -263,6 +263,26 @@ def test_cli_json_and_summary(tmp_path, spall, capsys):
     assert 'no such file' in capsys.readouterr().err
 
 
+def test_cli_takes_the_geometry_of_a_bearing_that_is_no_preset(tmp_path, spall, capsys):
+    # The 6205's catalogue geometry given explicitly reads as the preset; another pitch
+    # diameter changes the kinematics (a 5 % larger dm: BPFO 1.2 % up, within the speed
+    # tolerance, so the fault is still found) and the sizes follow the geometry.
+    path = tmp_path / 'spall.npz'
+    Recording(signal=spall.signal, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0).save_npz(path)
+
+    def run(*flags):
+        assert main(['estimate', str(path), '--json', *flags]) == 0
+        return json.loads(capsys.readouterr().out)
+    geometry = ['--elements', '9', '--element-diameter-mm', str(0.3126 * 25.4),
+                '--pitch-diameter-mm', str(1.537 * 25.4)]
+    preset_run, custom = run('--bearing', '6205'), run(*geometry)
+    assert custom['defect_size_mm'] == pytest.approx(preset_run['defect_size_mm'], rel=1e-9)
+    assert custom['bpfo_hz'] == pytest.approx(preset_run['bpfo_hz'], rel=1e-9)
+    other = run(*geometry[:4], '--pitch-diameter-mm', str(1.05 * 1.537 * 25.4))
+    assert other['element_spacing_deg'] == pytest.approx(40.0)
+    assert other['defect_size_mm'] != pytest.approx(preset_run['defect_size_mm'], rel=0.01)
+
+
 def test_within_spacing_size_longer_than_one_spacing_is_flagged():
     # A 7.5 ms gap at 1797 rpm spans ~37 deg of cage angle; corrected, the "within one spacing"
     # size exceeds the 6205's 40 deg spacing, which contradicts the within-one-spacing reading.

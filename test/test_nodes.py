@@ -404,6 +404,27 @@ def _message_types():
 
 
 @pytest.mark.ros
+def test_estimator_node_monitors_a_bearing_that_is_no_preset(context):
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes.defect_estimator import DefectEstimator
+    geometry = 'elements=16, element_diameter_mm=8.4, pitch_diameter_mm=71.5'
+    node = DefectEstimator(context=context, parameter_overrides=[
+        Parameter('bearing_geometry', value=geometry)])
+    try:
+        assert node.bearing.n_elements == 16 and node.bearing.name == 'custom'
+        assert node.bearing.pitch_diameter_m == pytest.approx(0.0715)
+        # The preset changes underneath; the geometry stays.
+        assert node.set_parameters([Parameter('bearing', value='nu209')])[0].successful
+        assert node.bearing.kind == 'cylindrical_roller' and node.bearing.n_elements == 16
+    finally:
+        node.close()
+        node.destroy_node()
+    with pytest.raises(Exception, match='bearing_geometry'):
+        DefectEstimator(context=context, parameter_overrides=[
+            Parameter('bearing_geometry', value='elements=many')])
+
+
+@pytest.mark.ros
 def test_source_live_changes_reach_the_simulator(context):
     from rclpy.parameter import Parameter
     pytest.importorskip('bearing_health.dynamics')

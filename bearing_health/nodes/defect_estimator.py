@@ -50,7 +50,13 @@ class DefectEstimator(Node):
         presets = tuple(sorted(bearing_module.PRESETS))
         self._bearing_key = declare(self, 'bearing', bearing_module.DEFAULT_PRESET,
                                     'monitored bearing preset', choices=presets)
-        self.bearing = bearing_module.preset(self._bearing_key)
+        geometry = declare(self, 'bearing_geometry', '',
+                           'geometry overriding the preset\'s, catalogue units: "elements=16,'
+                           'element_diameter_mm=8.4,pitch_diameter_mm=71.5,contact_angle_deg='
+                           '15.17" (fields: ' + ', '.join(bearing_module.GEOMETRY_FIELDS) + ')',
+                           read_only=True)
+        self._geometry = bearing_module.parse_geometry(geometry)
+        self.bearing = self._monitored(self._bearing_key)
         bearing_id = declare(self, 'bearing_id', '',
                              'bearing id in the status name (default: the preset name)',
                              read_only=True)
@@ -120,6 +126,10 @@ class DefectEstimator(Node):
             f'{stale:g} s')
 
     # -- parameters ---------------------------------------------------------------------
+    def _monitored(self, key):
+        return bearing_module.custom_geometry(bearing_module.preset(key), 'bearing_geometry',
+                                              **self._geometry)
+
     def _on_parameters(self, parameters):
         values = {parameter.name: parameter.value for parameter in parameters}
         if 'bearing' in values:
@@ -133,6 +143,7 @@ class DefectEstimator(Node):
         window = values.get('window_s', self.window_s)
         try:
             thresholds = DiagnosticThresholds(warn, error, stale)
+            monitored = self._monitored(values.get('bearing', self._bearing_key))
         except BearingHealthError as problem:
             return rejected(str(problem))
         if min_window > window:
@@ -142,7 +153,7 @@ class DefectEstimator(Node):
             self.monitor.thresholds = thresholds
             if 'bearing' in values:
                 self._bearing_key = values['bearing']
-                self.bearing = bearing_module.preset(self._bearing_key)
+                self.bearing = monitored
             self.window_s = window
             self.min_window_s = min_window
             self.period_s = values.get('period_s', self.period_s)
