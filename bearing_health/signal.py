@@ -72,31 +72,39 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
 
 
 def repair_glitches(x, ratio=GLITCH_NEIGHBOUR_RATIO, sigmas=GLITCH_SIGMAS,
-                    peak_ratio=GLITCH_PEAK_RATIO):
+                    peak_ratio=GLITCH_PEAK_RATIO, most=32):
     """
     Return ``(x, count)``: isolated one-sample spikes replaced by their neighbours' mean.
 
     A glitch (a dropped bit, a connector spike) stands ``sigmas`` robust standard deviations
     (1.4826 MAD) from the median, ``ratio`` times further than any of its four neighbours
-    and ``peak_ratio`` times further than any sample that is not such a spike.
-    A band-limited vibration cannot jump out and back within one sample (its neighbours
-    follow it, even at the Nyquist rate), so no impact response is touched; one such sample
-    would otherwise own the kurtogram and the envelope spectrum and hide a fault.
+    and ``peak_ratio`` times further than any sample that is not such a spike. A band-limited
+    vibration cannot jump out and back within one sample (its neighbours follow it, even at
+    the Nyquist rate), so no impact response is touched; one such sample would otherwise own
+    the kurtogram and the envelope spectrum and hide a fault. Only the ``most`` samples
+    furthest out are looked at (the rest cannot be twice a sample further out); the centre
+    and the MAD come from every eighth sample (a screening level, not an estimate).
     """
-    if x.size < 5:
+    n = x.size
+    if n < max(5, most):
         return x, 0
-    dev = np.abs(x - np.median(x))
-    sigma = 1.4826 * float(np.median(dev))
-    if not sigma > 0.0:
+    coarse = x[::8]
+    centre = float(np.median(coarse))
+    sigma = 1.4826 * float(np.median(np.abs(coarse - centre)))
+    dev = np.abs(x - centre)
+    top = np.argpartition(dev, n - most)[n - most:]
+    top = top[np.argsort(dev[top])[::-1]]  # furthest out first
+    spikes, others = [], []
+    for i in top:
+        near = dev[max(i - 2, 0):i + 3]
+        is_spike = (2 <= i < n - 2 and dev[i] > sigmas * sigma
+                    and dev[i] > ratio * max(near[0], near[1], near[3], near[4]))
+        (spikes if is_spike else others).append(i)
+    if not spikes:
         return x, 0
-    pad = np.pad(dev, 2, mode='edge')  # (an end sample is its own neighbour: never a glitch)
-    neighbours = np.maximum(np.maximum(pad[:-4], pad[1:-3]), np.maximum(pad[3:-1], pad[4:]))
-    candidate = (dev > sigmas * sigma) & (dev > ratio * neighbours)
-    if not candidate.any() or candidate.all():
-        return x, 0
-    # (and twice any other sample: under-sampled impacts, CWRU's 12 kHz fan-end record, can
-    # stand alone too, but not above the signal's own peaks)
-    at = np.nonzero(candidate & (dev > peak_ratio * dev[~candidate].max()))[0]
+    # (past the most looked at: the largest of the rest is under the last one looked at)
+    rest = dev[others[0]] if others else dev[top[-1]]
+    at = np.array([i for i in spikes if dev[i] > peak_ratio * rest], dtype=int)
     if not at.size:
         return x, 0
     repaired = x.copy()
