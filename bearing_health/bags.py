@@ -14,12 +14,15 @@ import functools
 from pathlib import Path
 
 from bearing_health import chunks
+from bearing_health.bearing import BearingGeometry
 from bearing_health.errors import InputFormatError, ParameterError
 from bearing_health.recording import Recording
 import numpy as np
 
 STORAGES = ('mcap', 'sqlite3')
 DEFAULT_TOPIC = '/vibration'
+# The bag's custom-data key of the bearing geometry (JSON) of its vibration.
+BEARING_KEY = 'bearing_health.bearing'
 STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 
 
@@ -281,6 +284,8 @@ def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
     store = typestore()
     writer = open_writer(path, storage)
     try:
+        if recording.bearing is not None:  # (the chunks carry no bearing)
+            writer.set_custom_data(BEARING_KEY, recording.bearing.to_json())
         connection = add_topic(writer, topic, chunks.MSGTYPE)
         ranges = chunks.split_samples(signal.size, chunk_samples)
         for index, (start, stop) in enumerate(ranges):
@@ -294,6 +299,15 @@ def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
     finally:
         writer.close()
     return len(ranges)
+
+
+def _stored_bearing(path):
+    """Return the bearing a bag's custom data holds (:func:`write_vibration_bag`), or None."""
+    with _reader(path) as reader:
+        # (rosbags keeps metadata.yaml's custom_data on the storage; a bare .mcap has none)
+        metadata = getattr(reader.storage, 'metadata', None)
+        text = (getattr(metadata, 'custom', None) or {}).get(BEARING_KEY)
+    return None if text is None else BearingGeometry.from_json(text)
 
 
 def vibration_topics(path):
@@ -391,5 +405,5 @@ def read_vibration_bag(path, topic=None):
                    f'{len(runs)}; {len(bad)} malformed)')
     units = chunks.UNITS.get(run[0].units, 'other')
     return Recording(signal=signal, fs_hz=run[0].fs_hz, shaft_hz=shaft_hz, load_n=load_n,
-                     start_time_s=run[0].start_time_s,
+                     bearing=_stored_bearing(path), start_time_s=run[0].start_time_s,
                      channel=f'sensor{run[0].sensor_id} ({units})', source=source)

@@ -7,6 +7,7 @@ Kinematics follow Harris & Kotzalas and Randall & Antoni 2011 (MSSP 25), see
 """
 
 from dataclasses import asdict, dataclass, replace
+import json
 import math
 
 from bearing_health.errors import ParameterError, require_range
@@ -170,6 +171,21 @@ class BearingGeometry:
         if unknown:
             raise ParameterError('bearing', sorted(unknown), f'known fields: {sorted(known)}')
         return cls(**data)
+
+    def to_json(self):
+        """One-line JSON of every field (a CSV comment, a bag's custom data)."""
+        return json.dumps(self.to_dict(), separators=(',', ':'))
+
+    @classmethod
+    def from_json(cls, text):
+        """Inverse of :meth:`to_json` (ParameterError naming the problem)."""
+        try:
+            data = json.loads(text)
+        except ValueError as error:
+            raise ParameterError('bearing', text[:60], f'must be the JSON of a geometry ({error})')
+        if not isinstance(data, dict):
+            raise ParameterError('bearing', text[:60], 'must be the JSON object of a geometry')
+        return cls.from_dict(data)
 
     @classmethod
     def from_mm(cls, name, kind, n_elements, element_diameter_mm, pitch_diameter_mm,

@@ -742,9 +742,10 @@ def _check_fallback_entry(mean_spec, entry_i, coherent_args, stop, opt):
     near = np.abs(y[e0:min(stop, e0 + 2 * pivot_n + 2)])
     if not near.size or near.max() < opt.coherent_entry_level * sigma:
         raise SignalError('no de-stress follows the entry reading before the exit: the '
-                          f'entry-to-exit gap is not resolved at {fs_hz:g} Hz (a short spall '
-                          'at high speed, or one outside the load zone, where the element '
-                          'carries little load)')
+                          f'entry-to-exit gap is not resolved at {fs_hz:g} Hz (it happens to '
+                          'a short spall at high speed, whose events merge, to one outside the '
+                          'load zone, where the element carries little load, and to some long '
+                          "deep ones, whose entry the other elements' events bury)")
 
 
 def _impact_at(burst, at, pivot_n, level, start, exit_onset, factor=2.0):

@@ -14,6 +14,7 @@ import os
 from pathlib import Path
 import re
 
+from bearing_health.bearing import BearingGeometry
 from bearing_health.errors import InputFormatError, ParameterError
 from bearing_health.recording import load_npz_recording, one_channel, Recording
 import numpy as np
@@ -211,7 +212,8 @@ def _read_csv(path, channel):
                                f'available columns: {", ".join(columns[i] for i in data_cols)}'
                                f'{"" if time_col is None else f" ({columns[time_col]}: time)"}')
     return Recording(signal=table[:, index].copy(), fs_hz=fs, shaft_hz=meta.get('shaft_hz'),
-                     load_n=meta.get('load_n'), channel=columns[index], source=str(path))
+                     load_n=meta.get('load_n'), bearing=meta.get('bearing'),
+                     channel=columns[index], source=str(path))
 
 
 def _is_time_name(name):
@@ -235,12 +237,15 @@ def _is_time_axis(values):
 
 
 def _csv_metadata(text):
-    """Parse ``# key = value`` comment lines (fs_hz, shaft_hz, load_n)."""
+    """Parse ``# key = value`` comment lines (fs_hz, shaft_hz, load_n; bearing as JSON)."""
     meta = {}
     for line in text.splitlines():
         match = re.match(r'#\s*(fs_hz|shaft_hz|load_n)\s*[=:]\s*([-+0-9.eE]+)', line)
         if match:
             meta[match.group(1)] = float(match.group(2))
+        match = re.match(r'#\s*bearing\s*[=:]\s*(\{.*\})\s*$', line)
+        if match:
+            meta['bearing'] = BearingGeometry.from_json(match.group(1))
     return meta
 
 
@@ -298,8 +303,9 @@ def write_recording(recording, path):
     """
     Write ``recording`` to ``.npz`` (full metadata), ``.wav`` (float32), ``.csv`` or a bag.
 
-    CSV files get ``# fs_hz = ...`` (and speed/load) comment lines and a ``time_s,signal``
-    header; WAV keeps only the rate. Any other name is written as a rosbag2 bag.
+    CSV files get ``# fs_hz = ...`` (and speed, load, the bearing as JSON) comment lines and a
+    ``time_s,signal`` header; WAV keeps only the rate. Any other name is written as a rosbag2
+    bag (the bearing in its custom data).
     """
     path = check_output_path(path)
     suffix = path.suffix.lower()
@@ -318,6 +324,8 @@ def write_recording(recording, path):
                 handle.write(f'# shaft_hz = {recording.shaft_hz!r}\n')
             if recording.load_n is not None:
                 handle.write(f'# load_n = {recording.load_n!r}\n')
+            if recording.bearing is not None:  # (a roller read as a 6205 had come back OK)
+                handle.write(f'# bearing = {recording.bearing.to_json()}\n')
             handle.write('time_s,signal\n')
             t = recording.start_time_s + np.arange(len(recording.signal)) / recording.fs_hz
             np.savetxt(handle, np.column_stack([t, recording.signal]), delimiter=',',

@@ -4,6 +4,7 @@ from pathlib import Path
 import shutil
 
 from bearing_health import bags, chunks
+from bearing_health.bearing import preset
 from bearing_health.errors import InputFormatError, ParameterError
 from bearing_health.recording import Recording
 import numpy as np
@@ -34,6 +35,11 @@ def test_vibration_bag_round_trip(tmp_path, storage):
     back = bags.read_vibration_bag(path)
     np.testing.assert_array_equal(back.signal, recording.signal)
     assert back.fs_hz == recording.fs_hz and back.shaft_hz == 29.5 and back.load_n == 1500.0
+    assert back.bearing is None  # (none was given)
+    # The bearing rides in the bag's custom data (the chunks carry none).
+    recording.bearing = preset('nu209')
+    bags.write_vibration_bag(recording, tmp_path / f'roller_{storage}', storage=storage)
+    assert bags.read_vibration_bag(tmp_path / f'roller_{storage}').bearing == preset('nu209')
     assert back.start_time_s == pytest.approx(12.25)
     stamps = [message.timestamp_ns for message in bags.iter_raw_messages(path)]
     assert stamps == sorted(stamps) and len(stamps) == 8

@@ -25,8 +25,12 @@ def test_round_trip(tmp_path, suffix):
     if suffix != '.wav':
         assert back.shaft_hz == pytest.approx(rec.shaft_hz)
         assert back.load_n == pytest.approx(rec.load_n)
-    if suffix == '.npz':
+    if suffix != '.wav':  # (a roller bearing's CSV read as a 6205 had come back healthy)
         assert back.bearing == rec.bearing
+    rec.bearing = preset('nu209')
+    if suffix != '.wav':
+        path = sources.write_recording(rec, tmp_path / f'roller{suffix}')
+        assert sources.read_input(path).bearing == preset('nu209')
 
 
 def test_fs_override_and_cwru_style_npz(tmp_path):

@@ -113,6 +113,9 @@ def run(args):
             span = (truth['exit_angles_rad'] - truth['entry_angles_rad'] + math.pi) % (
                 2 * math.pi) - math.pi
             line += f', median entry-exit angle {math.degrees(float(_median(span))):.3f} deg'
+        if path.suffix.lower() == '.wav':
+            line += ('; WAV keeps only the sample rate: give --bearing, --rpm and --load-n to '
+                     'estimate it')
         print(line, file=sys.stderr)
     return 0
 
