@@ -99,14 +99,17 @@ def read_diagnostics_bag(path, topic=None, quiet=True):
     return points
 
 
-def estimate_files(paths, channel=None, fs_hz=None, quiet=True, **estimate_options):
+def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
+                   **estimate_options):
     """
     Estimate each recording (in the order given) and return one point per file.
 
     ``channel`` and ``fs_hz`` (hertz) go to ``sources.read_input``, ``estimate_options``
     (``bearing``, ``shaft_hz``, ``load_n``, ``depth_mm``...) to ``estimate_recording``. The
     points are those of :func:`read_diagnostics_bag`, with
-    ``index`` and ``label`` (the file name) instead of an absolute time.
+    ``index`` and ``label`` (the file name) instead of an absolute time. ``level`` follows
+    the node's level rules under ``thresholds`` (a
+    :class:`~bearing_health.diagnostics.DiagnosticThresholds`; default: its defaults).
     """
     from bearing_health.estimator import estimate_recording
     from bearing_health.sources import read_input
@@ -116,13 +119,15 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, **estimate_optio
             recording = read_input(path, channel=channel, fs_hz=fs_hz)
             result = estimate_recording(recording, **estimate_options).to_dict()
             detected = bool(result.get('fault_detected'))
+            rules = thresholds or diagnostics.DiagnosticThresholds()
+            level = diagnostics.classify(result, rules)[0]
             points.append({
                 'index': index, 'label': Path(path).name, 'time_s': float(index),
                 'name': 'estimate', 'hardware_id': '',
                 'size_mm': finite_or_none(result.get('defect_size_mm')) if detected else None,
                 'uncertainty_mm': (finite_or_none(result.get('uncertainty_mm')) if detected
                                    else None),
-                'level': str(result.get('level', '')),
+                'level': diagnostics.LEVEL_NAMES[level],
                 'beyond_one_spacing': bool(result.get('beyond_one_spacing')),
                 'message': str(result.get('message', '')),
                 'fault_type': result.get('fault_type'),
@@ -131,7 +136,7 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, **estimate_optio
     return points
 
 
-def collect_points(paths, topic=None, quiet=True, **estimate_options):
+def collect_points(paths, topic=None, quiet=True, thresholds=None, **estimate_options):
     """
     Return the trend points of ``paths``: diagnostics bags are read, other inputs estimated.
 
@@ -154,7 +159,7 @@ def collect_points(paths, topic=None, quiet=True, **estimate_options):
                                'either bags of /diagnostics or recordings, not both')
     if bag_points:
         return bag_points
-    return estimate_files(recordings, quiet=quiet, **estimate_options)
+    return estimate_files(recordings, quiet=quiet, thresholds=thresholds, **estimate_options)
 
 
 def check_thresholds(warn_size_mm, error_size_mm):

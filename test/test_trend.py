@@ -5,6 +5,7 @@ from pathlib import Path
 
 from bearing_health import bags, trend
 from bearing_health.cli import main
+from bearing_health.diagnostics import DiagnosticThresholds
 import numpy as np
 import pytest
 
@@ -81,6 +82,14 @@ def test_trend_over_cwru_files(tmp_path, capsys):
     points = trend.collect_points(files, channel='DE', fs_hz=48000.0, shaft_hz=1797 / 60.0)
     assert [p['label'] for p in points] == [f.name for f in files]
     assert points[0]['size_mm'] is None and points[0]['level'] == 'OK'
+    # The levels follow the thresholds given, as the node's do (they had been the estimator's
+    # own, whatever the trend's thresholds).
+    size = points[2]['size_mm']
+    strict = trend.collect_points(files[2:], channel='DE', fs_hz=48000.0, shaft_hz=1797 / 60.0,
+                                  thresholds=DiagnosticThresholds(0.5 * size, 0.9 * size))
+    lenient = trend.collect_points(files[2:], channel='DE', fs_hz=48000.0, shaft_hz=1797 / 60.0,
+                                   thresholds=DiagnosticThresholds(1.1 * size, 2.0 * size))
+    assert strict[0]['level'] == 'ERROR' and lenient[0]['level'] == 'WARN'
     data = trend.build_trend_data(points)
     assert data['kind'] == 'files' and data['labels'] == [f.name for f in files]
     out = tmp_path / 'files.png'

@@ -36,14 +36,17 @@ def run(args):
     missing = [p for p in args.inputs if not Path(p).exists()]
     if missing:
         raise InputFormatError(f'{missing[0]}: no such file or bag')
+    from bearing_health.diagnostics import DiagnosticThresholds
+    thresholds = DiagnosticThresholds(args.warn_size_mm, args.error_size_mm)
     points = trend.collect_points(args.inputs, topic=args.topic, channel=args.channel,
-                                  fs_hz=args.fs, quiet=args.quiet, **estimate_arguments(args))
+                                  fs_hz=args.fs, quiet=args.quiet, thresholds=thresholds,
+                                  **estimate_arguments(args))
     source = Path(args.inputs[0]).name if len(args.inputs) == 1 else f'{len(args.inputs)} inputs'
     data = trend.build_trend_data(points, args.warn_size_mm, args.error_size_mm, source=source)
     trend.render_trend_png(data, out)
     for name, series in data['series'].items():
-        sizes = [s for s in series['size_mm'] if s is not None]
-        last = f'{sizes[-1]:.2f} mm' if sizes else 'no size'
+        size = series['size_mm'][-1]  # (the last point's, sized or not)
+        last = f'{size:.2f} mm' if size is not None else 'no size'
         print(f'{out}: {name}: {len(series["t"])} points, last {last}, '
               f'level {series["level"][-1]}')
     return 0
