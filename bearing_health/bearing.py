@@ -302,6 +302,10 @@ def custom_geometry(base, source='given geometry', **catalogue):
              'contact_angle_deg': ('contact_angle_rad', math.pi / 180.0),
              'roller_length_mm': ('roller_length_m', 1e-3),
              'clearance_um': ('radial_clearance_m', 1e-6)}
+    if catalogue.get('roller_length_mm') is not None and base.kind != CYLINDRICAL_ROLLER:
+        raise ParameterError('roller_length_mm', catalogue['roller_length_mm'],
+                             f'applies to cylindrical rollers only ({base.name} is a {base.kind} '
+                             'bearing: choose a roller preset such as nu209)')
     changes = {scale[key][0]: value * scale[key][1] for key, value in catalogue.items()
                if value is not None}
     if not changes:

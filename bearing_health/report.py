@@ -743,8 +743,8 @@ def _draw_spacing_ruler(ax, size, truth):
 
 
 def _fmt(value):
-    if isinstance(value, float):
-        return f'{value:.3g}'
+    if isinstance(value, float):  # (5 digits: BPFO 107.22 against 107.54 Hz kinematic)
+        return f'{value:.5g}'
     return str(value)
 
 

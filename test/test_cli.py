@@ -43,6 +43,8 @@ def test_explicit_geometry(capsys):
     (['--rpm', '100', '--element-diameter-mm', '-2'], '--element-diameter-mm'),
     (['--rpm', '100', '--element-diameter-mm', '40'], 'element_diameter_m'),
     (['--rpm', '100', '--bearing', 'nope'], 'bearing'),
+    # (a ball bearing has no roller length: it had been taken and ignored)
+    (['--rpm', '100', '--roller-length-mm', '5'], 'roller_length_mm'),
 ])
 def test_bad_input_is_one_line_exit_2(args, field):
     done = run_cli('frequencies', *args)
@@ -51,6 +53,13 @@ def test_bad_input_is_one_line_exit_2(args, field):
     assert len(lines) == 1, done.stderr
     assert field in lines[0]
     assert 'Traceback' not in done.stderr
+
+
+def test_a_simulation_too_long_to_hold_is_refused_at_once(tmp_path):
+    # 1e5 s at 51.2 kHz is 5e9 samples: it had started, to need over 20 GB hours later.
+    done = run_cli('simulate', '--duration-s', '1e5', '--out', str(tmp_path / 'x.npz'))
+    assert done.returncode == 2 and 'duration_s' in done.stderr
+    assert 'Traceback' not in done.stderr and not (tmp_path / 'x.npz').exists()
 
 
 def test_help_mentions_units():

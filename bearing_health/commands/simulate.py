@@ -6,8 +6,11 @@ import time
 
 from bearing_health.cli_args import add_bearing_arguments, bearing_from_args, number
 from bearing_health.defect import OuterRaceDefect
+from bearing_health.errors import ParameterError
 
 NAME = 'simulate'
+# The longest signal simulated in one go, samples (2**28: 2 GiB of float64, 87 min at 51.2 kHz).
+MAX_SAMPLES = 1 << 28
 HELP = ('simulate the vibration (m/s^2) of a bearing with a finite-size outer-race spall '
         '(nonlinear multi-body model) and write it with its ground truth to .npz (or .wav, '
         '.csv, a rosbag2 bag)')
@@ -98,6 +101,11 @@ def run(args):
     from bearing_health.dynamics import simulate
     from bearing_health.sources import check_output_path, write_recording
     params = params_from_args(args)
+    if args.duration_s * params.fs_hz > MAX_SAMPLES:  # (the whole signal is held in memory)
+        raise ParameterError('duration_s', args.duration_s,
+                             f'at most {MAX_SAMPLES / params.fs_hz:.0f} s at {params.fs_hz:g} '
+                             f'Hz ({MAX_SAMPLES} samples); stream longer runs with the '
+                             'vibration_source node or record them with bearing-health record')
     check_output_path(args.out)
     started = time.perf_counter()
     recording = simulate(params, args.duration_s, progress=not args.quiet)
