@@ -123,6 +123,8 @@ MIN_LONG_SHORT_SHIFT = 1.5
 # A frequency reading of 'shorter' is void when the entry window leans this much (dB) to the
 # next exit's timing (feature 4): a shorter spall's entry keeps its own exit's.
 JITTER_SHORTER_VETO_DB = 0.5
+# Fewest usable passes the rest-window burst is read on.
+MIN_BURST_PASSES = 16
 
 
 @dataclass(frozen=True)
@@ -145,8 +147,7 @@ class AliasingOptions:
         Longest part of each window used, in periods of the rest-state mode (the ringing
         decays into the noise after that).
     min_passes : int
-        Fewest usable passes (16: on 9-12 passes of a 2 mm spall at 600 rpm the rest-window
-        burst read 'beyond' at 0.75-0.79; 34 passes of the same record read 'shorter').
+        Fewest usable passes.
     defect_angle_rad : float or None
         The (corrected, aliased) spall angle for the short hypothesis; None: the gap angle
         plus the two contact half-widths.
@@ -195,7 +196,7 @@ class AliasingOptions:
     ar_orders: tuple = (4, 5, 6, 8, 10)
     min_cycles: float = 3.0
     max_cycles: float = 8.0
-    min_passes: int = 16
+    min_passes: int = 8
     defect_angle_rad: float = None
     defect_centre_angle_rad: float = 0.0
     defect_depth_m: float = 1e-3
@@ -1431,7 +1432,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
     try:
         if env is None:
             env = _impact_envelope(x, fs_hz, band_hz)
-        burst = _rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold, exit_guard_s)
+        # (on fewer passes the floor is too uncertain: on 9-12 passes of a 2 mm spall at
+        # 600 rpm the burst read 'beyond' at 0.75-0.79, on the record's 34 'shorter')
+        burst = (_rest_burst(env, fs_hz, rows, guard_s, opt.burst_threshold, exit_guard_s)
+                 if rows.shape[0] >= MIN_BURST_PASSES else None)
     except (ValueError, FloatingPointError, np.linalg.LinAlgError):
         burst = None
     evidence['rest_burst_ratio'] = float('nan') if burst is None else burst[0]

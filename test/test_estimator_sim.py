@@ -257,14 +257,14 @@ def test_a_spall_longer_than_one_spacing_is_sized_unaliased(seed):
     assert est.level == 'ERROR'
 
 
-def test_a_few_passes_decide_nothing_about_one_spacing():
+def test_the_rest_window_burst_is_not_read_on_a_few_passes():
     # 0.3 s at 600 rpm: 10 passes of a 2 mm spall. The rest-window burst had read 'beyond'
     # (19.1 mm at 0.75) on them, and 'shorter' on the record's full 35.
     params = dynamics.SimulationParams(defect=OuterRaceDefect.from_mm(2.0, 0.3), shaft_rpm=600.0,
                                        radial_load_n=2000.0, snr_db=SNR_DB, seed=0)
     res = estimate_recording(dynamics.simulate(params, 0.3))
     assert res.beyond_one_spacing is False and res.defect_size_mm == pytest.approx(2.0, rel=0.1)
-    assert 'usable passes (need 16)' in res.message
+    assert math.isnan(res.extra['aliasing_evidence']['rest_burst_ratio'])
 
 
 def test_a_speed_that_varies_over_the_record_is_said_not_ok():
