@@ -6,7 +6,7 @@ Kinematics follow Harris & Kotzalas and Randall & Antoni 2011 (MSSP 25), see
 ``shared/design/physics.md`` section E.
 """
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, MISSING, replace
 import json
 import math
 
@@ -170,6 +170,11 @@ class BearingGeometry:
         unknown = set(data) - known
         if unknown:
             raise ParameterError('bearing', sorted(unknown), f'known fields: {sorted(known)}')
+        required = {name for name, f in cls.__dataclass_fields__.items()
+                    if f.default is MISSING and f.default_factory is MISSING}
+        if required - set(data):
+            raise ParameterError('bearing', sorted(required - set(data)),
+                                 f'missing fields (needs {", ".join(sorted(required))})')
         return cls(**data)
 
     def to_json(self):
@@ -337,5 +342,7 @@ def parse_geometry(text):
         if not sep or key not in GEOMETRY_FIELDS or not math.isfinite(number):
             raise ParameterError('bearing_geometry', item,
                                  f'field=number items of {", ".join(GEOMETRY_FIELDS)}')
+        if key in fields:
+            raise ParameterError('bearing_geometry', item, f'{key} is given twice')
         fields[key] = int(number) if key == 'elements' and number.is_integer() else number
     return fields

@@ -53,6 +53,9 @@ MAX_TIME_SEC = 1e12
 # The fastest sample rate a chunk may carry, Hz (a 10 MHz DAQ; a window of seconds beyond it
 # would not fit in memory).
 MAX_FS_HZ = 1e7
+# The least hole in consecutive chunks' start times read as lost samples, ns (arrival stamps
+# jitter by about a millisecond).
+TIME_GAP_FLOOR_NS = 5_000_000
 
 (I_VERSION, I_SEQUENCE, I_SEC, I_NANOSEC, I_FS, I_SHAFT, I_LOAD, I_SENSOR, I_COUNT,
  I_UNITS) = range(HEADER_LENGTH)
@@ -364,8 +367,9 @@ class StreamCounters:
     restarts : int
         Sequence numbers that went far backwards (source restarted; the window resets).
     time_gaps : int
-        Consecutive chunks whose start times leave a hole (or overlap) of over half a chunk
-        and two samples: samples lost at the source (the window resets, nothing is spliced).
+        Consecutive chunks whose start times leave a hole (or overlap) of over half a chunk,
+        two samples and 5 ms, whichever is most: samples lost at the source (the window
+        resets, nothing is spliced).
     malformed : int
         Messages rejected by :func:`decode_chunk`.
     malformed_by_reason : dict
@@ -532,10 +536,11 @@ class ChunkAssembler:
             return 'appended' if sequence not in self._pending else 'buffered'
         return 'buffered'
 
-    def _time_gap(self, chunk):
-        # (half a chunk: a driver stamping arrival times jitters by less; two samples: rounding)
+    def _leaves_time_gap(self, chunk):
+        # (half a chunk, and 5 ms: a driver stamping arrival times jitters by less; two
+        # samples: rounding)
         slack_ns = max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
-                       2.0 * self._tolerance_ns())
+                       2.0 * self._tolerance_ns(), TIME_GAP_FLOOR_NS)
         return abs(chunk.start_time_ns - self._end_ns) > slack_ns
 
     def _tolerance_ns(self):
@@ -554,7 +559,7 @@ class ChunkAssembler:
         if self.fs_hz is not None and chunk.fs_hz != self.fs_hz:
             self.counters.fs_changes += 1
             self._reset_window()
-        elif self._filled and self._time_gap(chunk):
+        elif self._filled and self._leaves_time_gap(chunk):
             self.counters.time_gaps += 1
             self._reset_window()
         self.fs_hz = chunk.fs_hz

@@ -5,6 +5,7 @@ import re
 
 from bearing_health import bearing as bearing_module
 from bearing_health.errors import describe_range
+from bearing_health.sizing import MAX_LOAD_N
 
 
 def number(low=None, high=None, low_inclusive=True, high_inclusive=True, integer=False):
@@ -73,16 +74,13 @@ def bearing_from_args(args):
         **{name: getattr(args, name) for name in bearing_module.GEOMETRY_FIELDS})
 
 
-def _geometry_given(args):
-    return any(getattr(args, name) is not None for name in bearing_module.GEOMETRY_FIELDS)
-
-
 def add_recording_arguments(parser):
     """Declare the options that describe a recording (estimate, report and trend share them)."""
     add_bearing_arguments(parser, default=None)
-    parser.add_argument('--rpm', type=number(0, 120000, low_inclusive=False), default=None,
+    parser.add_argument('--rpm', type=number(0, 60.0 * bearing_module.MAX_SHAFT_HZ,
+                                             low_inclusive=False), default=None,
                         help="shaft speed, rpm (default: the file's; without one, no fault type)")
-    parser.add_argument('--load-n', type=number(0, 1e7, low_inclusive=False), default=None,
+    parser.add_argument('--load-n', type=number(0, MAX_LOAD_N, low_inclusive=False), default=None,
                         help="radial load, newtons (default: the file's, else 1000 N assumed)")
     parser.add_argument('--fs', type=number(0, 1e8, low_inclusive=False), default=None,
                         help='sample rate, hertz (overrides the file)')
@@ -94,9 +92,12 @@ def add_recording_arguments(parser):
 
 def estimate_arguments(args):
     """Return the ``estimate_recording`` keyword arguments the input options give."""
+    geometry = {name: getattr(args, name) for name in bearing_module.GEOMETRY_FIELDS
+                if getattr(args, name) is not None}
     options = {
-        # (a preset, or the geometry of a bearing that is none: the file's otherwise)
-        'bearing': bearing_from_args(args) if args.bearing or _geometry_given(args) else None,
+        # (a preset, else the file's bearing, else the 6205; explicit geometry laid over it)
+        'bearing': bearing_module.preset(args.bearing) if args.bearing else None,
+        'geometry': geometry or None,
         'shaft_hz': None if args.rpm is None else args.rpm / 60.0,
         'load_n': args.load_n,
     }

@@ -9,6 +9,7 @@ baseline and path-corrected size with uncertainty and the one-spacing aliasing d
 ``fault_detected = False`` and why, in ``message``.
 """
 
+from collections import Counter
 from dataclasses import dataclass, field
 import math
 
@@ -17,7 +18,8 @@ from bearing_health import events as ev
 from bearing_health import signal as sig
 from bearing_health import sizing
 from bearing_health.aliasing import decide_aliasing
-from bearing_health.bearing import cage_speed_rad_s, fault_frequencies, preset
+from bearing_health.bearing import (cage_speed_rad_s, custom_geometry, fault_frequencies,
+                                    preset)
 from bearing_health.errors import BearingHealthError, ParameterError, SignalError
 import numpy as np
 from scipy import fft as sp_fft
@@ -162,7 +164,8 @@ def _options(options):
     return EstimatorOptions(**options)
 
 
-def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, **options):
+def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, geometry=None,
+                       **options):
     """
     Detect an outer-race defect in ``recording`` and estimate its length.
 
@@ -179,6 +182,9 @@ def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, **op
     load_n : float, optional
         Radial load, newtons, for the path correction; overrides the recording's (default
         ``default_load_n``, said in ``message``).
+    geometry : dict, optional
+        Catalogue-unit geometry laid over the bearing so chosen
+        (:func:`bearing_health.bearing.custom_geometry`; ``elements``, ``pitch_diameter_mm``...).
     **options
         Fields of :class:`EstimatorOptions`.
 
@@ -195,7 +201,10 @@ def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, **op
         bearing = recording.bearing
     if bearing is None:
         bearing = preset('6205')
-        notes.append('bearing unknown: 6205 assumed')
+        if not geometry:
+            notes.append('bearing unknown: 6205 assumed')
+    if geometry:
+        bearing = custom_geometry(bearing, 'given geometry', **geometry)
     result = Estimate(element_spacing_deg=bearing.element_spacing_deg)
     try:
         return _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result)
@@ -464,6 +473,18 @@ def _landing_depth_m(bearing, landing_s, shaft_hz, deflections, opt, notes, resu
     return depth
 
 
+def _not_assessed(result, notes, note, speed_check):
+    """Return ``result`` as WARN with no fault type and no size: ``note`` says why."""
+    result.fault_detected = False
+    result.fault_type = det.NONE
+    result.detection_confidence = 0.0
+    result.level = LEVEL_WARN
+    result.extra['speed_check'] = speed_check
+    notes.append(note)
+    result.message = '; '.join(notes)
+    return result
+
+
 def _wrong_speed(check, notes, result):
     """
     Refuse the outer-race reading when the line's sidebands fit another family at another speed.
@@ -475,24 +496,19 @@ def _wrong_speed(check, notes, result):
     """
     given_rpm = 60.0 * check.given_shaft_hz
     fit_rpm = 60.0 * check.shaft_hz
-    result.fault_detected = False
-    result.fault_type = det.NONE
-    result.detection_confidence = 0.0
-    result.level = LEVEL_WARN
-    result.extra['speed_check'] = {
+    speed_check = {
         'fitting_fault_type': check.fault_type, 'fitting_shaft_hz': check.shaft_hz,
         'fitting_rpm': fit_rpm, 'line_hz': check.line_hz, 'sideband_spacing_hz':
         check.spacing_hz, 'sideband_db': check.sideband_db, 'given_sideband_db': check.given_db,
         'median_sideband_db': check.median_db}
     family = {det.INNER_RACE: 'an inner-race', det.BALL: 'a rolling-element'}[check.fault_type]
-    notes.append(f'the given shaft speed looks wrong: the fault line at {check.line_hz:.1f} Hz, '
-                 f'BPFO at --rpm {given_rpm:.0f} (shaft_hz {check.given_shaft_hz:.4g} Hz), '
-                 f'carries sidebands at {check.spacing_hz:.1f} Hz ({check.sideband_db:.0f} dB '
-                 f'over the background; {check.given_db:.0f} dB at the given shaft rate): '
-                 f'{family} fault at {fit_rpm:.0f} rpm fits it; check the given speed (--rpm / '
-                 f'shaft_hz); no fault type or size given')
-    result.message = '; '.join(notes)
-    return result
+    note = (f'the given shaft speed looks wrong: the fault line at {check.line_hz:.1f} Hz, '
+            f'BPFO at --rpm {given_rpm:.0f} (shaft_hz {check.given_shaft_hz:.4g} Hz), '
+            f'carries sidebands at {check.spacing_hz:.1f} Hz ({check.sideband_db:.0f} dB '
+            f'over the background; {check.given_db:.0f} dB at the given shaft rate): '
+            f'{family} fault at {fit_rpm:.0f} rpm fits it; check the given speed (--rpm / '
+            f'shaft_hz); no fault type or size given')
+    return _not_assessed(result, notes, note, speed_check)
 
 
 def _detect_in_bands(spectra, bearing, shaft_hz, opt):
@@ -535,22 +551,17 @@ def _off_speed(found, shaft_hz, tolerance, notes, result):
     also moves the other families (:func:`_wrong_speed`); the level is WARN.
     """
     fit_rpm = 60.0 * shaft_hz * found.scale
-    result.fault_detected = False
-    result.fault_type = det.NONE
-    result.detection_confidence = 0.0
-    result.level = LEVEL_WARN
-    result.extra['speed_check'] = {
+    speed_check = {
         'fitting_fault_type': found.fault_type, 'fitting_shaft_hz': shaft_hz * found.scale,
         'fitting_rpm': fit_rpm, 'line_hz': found.fundamental_hz,
         'family_score_db': found.scores[found.fault_type].score_db}
-    notes.append(f'no fault line within +-{100 * tolerance:.1f} % of the kinematic frequencies '
-                 f'at the given {60.0 * shaft_hz:.0f} rpm, but a '
-                 f'{found.fault_type.replace("_", " ")} comb stands out at '
-                 f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
-                 f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '
-                 'speed (--rpm / shaft_hz) and sample rate (--fs); no fault type or size given')
-    result.message = '; '.join(notes)
-    return result
+    note = (f'no fault line within +-{100 * tolerance:.1f} % of the kinematic frequencies '
+            f'at the given {60.0 * shaft_hz:.0f} rpm, but a '
+            f'{found.fault_type.replace("_", " ")} comb stands out at '
+            f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
+            f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '
+            'speed (--rpm / shaft_hz) and sample rate (--fs); no fault type or size given')
+    return _not_assessed(result, notes, note, speed_check)
 
 
 def _octave_factor(decision, freqs, rel_db, threshold_db, result):
@@ -581,23 +592,17 @@ def _octave_speed(decision, factor, shaft_hz, notes, result):
     from half of each. Neither the fault type nor a size is given; the level is WARN.
     """
     fit_hz = factor * shaft_hz
-    result.fault_detected = False
-    result.fault_type = det.NONE
-    result.detection_confidence = 0.0
-    result.level = LEVEL_WARN
-    result.extra['speed_check'] = {'fitting_fault_type': det.OUTER_RACE,
-                                   'fitting_shaft_hz': fit_hz, 'fitting_rpm': 60.0 * fit_hz,
-                                   'line_hz': factor * decision.fundamental_hz,
-                                   **result.extra['octave_lines_db']}
+    speed_check = {'fitting_fault_type': det.OUTER_RACE, 'fitting_shaft_hz': fit_hz,
+                   'fitting_rpm': 60.0 * fit_hz, 'line_hz': factor * decision.fundamental_hz,
+                   **result.extra['octave_lines_db']}
     lines = ('has lines at odd multiples of its half' if factor < 1.0
              else 'lacks its odd harmonics')
-    notes.append(f'the BPFO comb at {decision.fundamental_hz:.2f} Hz {lines}, which one spall '
-                 f'at the given {60.0 * shaft_hz:.0f} rpm cannot make: the shaft looks to turn '
-                 f'at {"half" if factor < 1.0 else "twice"} that ({60.0 * fit_hz:.0f} rpm); '
-                 'check the given speed (--rpm / shaft_hz) and sample rate (--fs); no fault '
-                 'type or size given')
-    result.message = '; '.join(notes)
-    return result
+    note = (f'the BPFO comb at {decision.fundamental_hz:.2f} Hz {lines}, which one spall '
+            f'at the given {60.0 * shaft_hz:.0f} rpm cannot make: the shaft looks to turn '
+            f'at {"half" if factor < 1.0 else "twice"} that ({60.0 * fit_hz:.0f} rpm); '
+            'check the given speed (--rpm / shaft_hz) and sample rate (--fs); no fault '
+            'type or size given')
+    return _not_assessed(result, notes, note, speed_check)
 
 
 def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
@@ -627,7 +632,7 @@ def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
     kinds = [d.fault_type for d in found if d.fault_type != det.NONE]
     if not kinds:
         return None
-    kind = max(set(kinds), key=kinds.count)
+    kind = Counter(kinds).most_common(1)[0][0]  # (a tie: the first stretch's, not a hash's)
     scales = [d.scale for d in found if d.fault_type == kind]
     if len(scales) < 2 or max(scales) - min(scales) <= opt.speed_tolerance:
         return None
@@ -642,20 +647,15 @@ def _varying_speed(drift, shaft_hz, notes, result):
     """
     kind = next(d.fault_type for d in drift if d is not None)
     rpms = [60.0 * shaft_hz * d.scale for d in drift if d is not None]
-    result.fault_detected = False
-    result.fault_type = det.NONE
-    result.detection_confidence = 0.0
-    result.level = LEVEL_WARN
-    result.extra['speed_check'] = {
+    speed_check = {
         'fitting_fault_type': kind, 'stretch_rpm': [None if d is None else
                                                     60.0 * shaft_hz * d.scale for d in drift]}
-    notes.append(f'no fault line stands out over the whole record, but a '
-                 f'{kind.replace("_", " ")} comb does in {len(rpms)} of {len(drift)} '
-                 f'stretches of it, at {min(rpms):.0f}-{max(rpms):.0f} rpm: the speed varies '
-                 f'over the record and smears the lines; analyse a steadier stretch (or shorter '
-                 f'windows, window_s) or order-track it; no fault type or size given')
-    result.message = '; '.join(notes)
-    return result
+    note = (f'no fault line stands out over the whole record, but a '
+            f'{kind.replace("_", " ")} comb does in {len(rpms)} of {len(drift)} '
+            f'stretches of it, at {min(rpms):.0f}-{max(rpms):.0f} rpm: the speed varies '
+            f'over the record and smears the lines; analyse a steadier stretch (or shorter '
+            f'windows, window_s) or order-track it; no fault type or size given')
+    return _not_assessed(result, notes, note, speed_check)
 
 
 def _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result):

@@ -22,12 +22,14 @@ from scipy import signal as sps
 MIN_SAMPLES = 256
 # Largest sample magnitude accepted: squares and FFT sums of 1e9 such samples stay finite.
 MAX_ABS_SAMPLE = 1e100
+# The smallest peak amplitude analysed (any unit; below it the AR fit's AIC underflows).
+MIN_ABS_SAMPLE = 1e-30
 # A window that opens this many times above its median power opens in an event's ring-down.
 RING_DOWN_FACTOR = 10.0
 # An isolated sample this many times further from the median than its four neighbours, this
 # many robust standard deviations out and this many times any other sample is a glitch
 # (:func:`repair_glitches`).
-GLITCH_NEIGHBOUR_RATIO = 8.0
+GLITCH_NEIGHBOUR_RATIO = 12.0
 GLITCH_SIGMAS = 10.0
 GLITCH_PEAK_RATIO = 2.0
 
@@ -64,6 +66,9 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
     spread = float(top - bottom)
     if spread <= 1e-12 * reach:  # (relative: a tiny but varying signal is analysed)
         raise SignalError('signal is constant: nothing to analyse')
+    if reach < MIN_ABS_SAMPLE:  # (the ceiling's mirror: the whitening's AIC underflows there)
+        raise SignalError(f'signal reaches only {reach:.3g}: below {MIN_ABS_SAMPLE:g} (a dead '
+                          'channel, or units scaled away; rescale the signal)')
     tol = 1e-9 * spread
     at_rails = np.count_nonzero(x >= top - tol) + np.count_nonzero(x <= bottom + tol)
     if at_rails > max(4, clip_fraction * x.size):
@@ -72,38 +77,44 @@ def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
 
 
 def repair_glitches(x, ratio=GLITCH_NEIGHBOUR_RATIO, sigmas=GLITCH_SIGMAS,
-                    peak_ratio=GLITCH_PEAK_RATIO, most=32):
+                    peak_ratio=GLITCH_PEAK_RATIO, screened=32):
     """
     Return ``(x, count)``: isolated one-sample spikes replaced by their neighbours' mean.
 
     A glitch (a dropped bit, a connector spike) stands ``sigmas`` robust standard deviations
-    (1.4826 MAD) from the median, ``ratio`` times further than any of its four neighbours
-    and ``peak_ratio`` times further than any sample that is not such a spike. A band-limited
-    vibration cannot jump out and back within one sample (its neighbours follow it, even at
-    the Nyquist rate), so no impact response is touched; one such sample would otherwise own
-    the kurtogram and the envelope spectrum and hide a fault. Only the ``most`` samples
-    furthest out are looked at (the rest cannot be twice a sample further out); the centre
-    and the MAD come from every eighth sample (a screening level, not an estimate).
+    from the median (1.4826 MAD, at least half the standard deviation: quantised data has a
+    MAD of 0), ``ratio`` times further than any of its four neighbours and ``peak_ratio``
+    times further than any sample that is not such a spike. The last is the protection of
+    real events: an impact sampled at a sub-sample time through an anti-alias filter is
+    nearly one sample too (its neighbours about a tenth of it), but a fault repeats it, so
+    none stands twice over the others; one glitch would otherwise own the kurtogram and the
+    envelope spectrum and hide a fault. Only the ``screened`` samples furthest out are looked
+    at (more, while all of those are spikes); the centre and the spread come from every
+    eighth sample (a screening level, not an estimate).
     """
     n = x.size
-    if n < max(5, most):
+    if n < max(5, screened):
         return x, 0
     coarse = x[::8]
     centre = float(np.median(coarse))
-    sigma = 1.4826 * float(np.median(np.abs(coarse - centre)))
+    sigma = max(1.4826 * float(np.median(np.abs(coarse - centre))), 0.5 * float(np.std(coarse)))
     dev = np.abs(x - centre)
-    top = np.argpartition(dev, n - most)[n - most:]
-    top = top[np.argsort(dev[top])[::-1]]  # furthest out first
-    spikes, others = [], []
-    for i in top:
-        near = dev[max(i - 2, 0):i + 3]
-        is_spike = (2 <= i < n - 2 and dev[i] > sigmas * sigma
-                    and dev[i] > ratio * max(near[0], near[1], near[3], near[4]))
-        (spikes if is_spike else others).append(i)
+    while True:
+        top = np.argpartition(dev, n - screened)[n - screened:]
+        top = top[np.argsort(dev[top])[::-1]]  # furthest out first
+        spikes, others = [], []
+        for i in top:
+            near = dev[max(i - 2, 0):i + 3]
+            is_spike = (2 <= i < n - 2 and dev[i] > sigmas * sigma
+                        and dev[i] > ratio * max(near[0], near[1], near[3], near[4]))
+            (spikes if is_spike else others).append(i)
+        if others or screened == n:
+            break
+        screened = min(n, 4 * screened)
     if not spikes:
         return x, 0
-    # (past the most looked at: the largest of the rest is under the last one looked at)
-    rest = dev[others[0]] if others else dev[top[-1]]
+    # (the largest sample that is no spike: every one not screened lies under it)
+    rest = dev[others[0]] if others else 0.0
     at = np.array([i for i in spikes if dev[i] > peak_ratio * rest], dtype=int)
     if not at.size:
         return x, 0

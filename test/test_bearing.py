@@ -93,3 +93,21 @@ def test_unknown_preset():
 def test_negative_speed_rejected():
     with pytest.raises(ParameterError, match='shaft_hz'):
         fault_frequencies(preset('6205'), -1.0)
+
+
+def test_custom_geometry_and_its_text_form():
+    from bearing_health.bearing import custom_geometry, parse_geometry
+    fields = parse_geometry('elements=16, element_diameter_mm=8.4, pitch_diameter_mm=71.5')
+    custom = custom_geometry(preset('6205'), **fields)
+    assert custom.n_elements == 16 and custom.name == 'custom'
+    assert custom.pitch_diameter_m == pytest.approx(0.0715)
+    assert custom_geometry(preset('6205'), clearance_um=10).name == preset('6205').name
+    assert BearingGeometry.from_json(custom.to_json()) == custom
+    for bad, words in (('elements=16,elements=9', 'twice'), ('elements=many', 'field=number'),
+                       ('teeth=3', 'field=number')):
+        with pytest.raises(ParameterError, match=words):
+            parse_geometry(bad)
+    with pytest.raises(ParameterError, match='cylindrical rollers only'):
+        custom_geometry(preset('6205'), roller_length_mm=5.0)
+    with pytest.raises(ParameterError, match='missing fields'):
+        BearingGeometry.from_json('{"name": "x", "kind": "ball"}')

@@ -180,6 +180,12 @@ def test_assembler_a_hole_in_the_start_times_restarts_the_window():
     assembler.push(make_chunk(3, start_ns=3 * step_ns + 250_000_000))
     assert assembler.counters.time_gaps == 1 and assembler.counters.chunks_lost == 0
     np.testing.assert_array_equal(assembler.window()[0], np.repeat([2.0, 3.0], 100))
+    # Small chunks stamped at arrival jitter by a millisecond or so: no hole under 5 ms.
+    small = ChunkAssembler(window_samples=10_000, reorder_depth=0)
+    for sequence in range(6):
+        small.push(make_chunk(sequence, n=64, start_ns=round(sequence * 64e9 / FS)
+                              + (2_000_000 if sequence % 2 else 0)))
+    assert small.counters.time_gaps == 0 and small.filled_samples == 6 * 64
 
 
 def test_assembler_rejects_count_reasons():

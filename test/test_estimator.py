@@ -8,6 +8,7 @@ from bearing_health.cli import main
 from bearing_health.errors import ParameterError
 from bearing_health.estimator import estimate_recording
 from bearing_health.recording import Recording
+from bearing_health.sources import write_recording
 from estimator_synthetic import spall_signal
 import numpy as np
 import pytest
@@ -242,7 +243,8 @@ def test_a_sample_rate_given_half_is_flagged_and_the_true_one_is_not(spall):
     halved = Recording(signal=spall.signal, fs_hz=0.5 * FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
                        bearing=spall.bearing)
     assert 'looks to turn at half' in estimate_recording(halved).message
-    assert estimate_recording(spall).extra['octave_lines_db']['half_orders'] < 10.0
+    right = estimate_recording(spall)
+    assert right.fault_detected and 'looks to turn' not in right.message
 
 
 def test_noise_is_no_fault():
@@ -270,8 +272,8 @@ def test_cli_takes_the_geometry_of_a_bearing_that_is_no_preset(tmp_path, spall, 
     path = tmp_path / 'spall.npz'
     Recording(signal=spall.signal, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0).save_npz(path)
 
-    def run(*flags):
-        assert main(['estimate', str(path), '--json', *flags]) == 0
+    def run(*flags, source=path):
+        assert main(['estimate', str(source), '--json', *flags]) == 0
         return json.loads(capsys.readouterr().out)
     geometry = ['--elements', '9', '--element-diameter-mm', str(0.3126 * 25.4),
                 '--pitch-diameter-mm', str(1.537 * 25.4)]
@@ -281,6 +283,13 @@ def test_cli_takes_the_geometry_of_a_bearing_that_is_no_preset(tmp_path, spall, 
     other = run(*geometry[:4], '--pitch-diameter-mm', str(1.05 * 1.537 * 25.4))
     assert other['element_spacing_deg'] == pytest.approx(40.0)
     assert other['defect_size_mm'] != pytest.approx(preset_run['defect_size_mm'], rel=0.01)
+    # Geometry without --bearing is laid over the file's bearing, not over the 6205 (a
+    # clearance given for a roller bearing's file had made it a 9-ball 6205).
+    roller = tmp_path / 'roller.csv'
+    write_recording(Recording(signal=spall.signal, fs_hz=FS, shaft_hz=SHAFT_HZ, load_n=2000.0,
+                              bearing=preset('nu209')), roller)
+    assert run('--clearance-um', '10', source=roller)['element_spacing_deg'] == pytest.approx(
+        360.0 / 14)
 
 
 def test_within_spacing_size_longer_than_one_spacing_is_flagged():

@@ -373,6 +373,11 @@ def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
         node._on_chunk(chunks.encode_chunk(np.ones(64), 5e6, types=_message_types()))
         counters = node.assembler.counters
         assert counters.malformed == 1 and 'lower window_s' in counters.last_malformed
+        # Nor can a larger window_s at runtime allocate past the cap once the rate is known.
+        assert node.set_parameters([Parameter('window_s', value=1.0)])[0].successful
+        node._on_chunk(chunks.encode_chunk(np.ones(64), 1e6, types=_message_types()))
+        result = node.set_parameters([Parameter('window_s', value=120.0)])[0]
+        assert not result.successful and 'lower window_s' in result.reason
         # An estimate that fails is ERROR, not "no defect detected"; and a period lowered at
         # runtime applies at once, not after the old 600 s.
 
@@ -448,7 +453,7 @@ def test_source_live_changes_reach_the_simulator(context):
 
 
 @pytest.mark.ros
-def test_source_goes_back_to_the_last_point_that_simulated_after_a_failing_change(context):
+def test_source_goes_back_to_its_start_up_point_after_a_change_the_model_fails(context):
     from rclpy.parameter import Parameter
     pytest.importorskip('bearing_health.dynamics')
     from bearing_health.nodes.vibration_source import VibrationSource

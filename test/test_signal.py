@@ -169,3 +169,29 @@ def test_a_tiny_but_varying_signal_is_not_called_constant():
     assert sig.check_signal(x, 51200.0).size == 4096
     with pytest.raises(SignalError, match='constant'):
         sig.check_signal(np.full(4096, 3.0), 51200.0)
+    # Under 1e-30 (the 1e100 ceiling's mirror) it is a dead channel: at 1e-40 the whitening
+    # had read a spall as a healthy bearing.
+    with pytest.raises(SignalError, match='dead channel'):
+        sig.check_signal(1e-24 * x, 51200.0)
+
+
+def test_glitch_repair_beyond_the_screen_on_quantised_data_and_real_impacts():
+    rng = np.random.default_rng(6)
+    x = rng.normal(0.0, 1.0, 51200)
+    many = x.copy()
+    at = np.arange(40) * 1000 + 500
+    many[at] = 80.0  # (40 glitches: more than the 32 samples first screened)
+    assert sig.repair_glitches(many)[1] == 40
+    # Quantised data (a MAD of 0): a lone count among zeros is no glitch while other samples
+    # reach it; one 40 counts out is.
+    counts = np.round(rng.normal(0.0, 0.3, 51200))
+    counts[1000:1005] = [0.0, 0.0, 1.0, 0.0, 0.0]
+    assert sig.repair_glitches(counts)[1] == 0
+    counts[1002] = 40.0
+    assert sig.repair_glitches(counts)[1] == 1
+    # A single impact at a sub-sample time through a 0.45 fs anti-alias filter is nearly one
+    # sample (neighbours a tenth of it): not a glitch unless twice every other sample.
+    taps = np.sinc(0.9 * (np.arange(-32, 33) - 0.3)) * np.hanning(65)
+    impact = np.zeros(51200)
+    impact[20000:20065] = 30.0 * taps / taps.max()
+    assert sig.repair_glitches(0.1 * x + impact + np.roll(impact, 9000))[1] == 0

@@ -2,7 +2,7 @@
 
 from bearing_health import sources
 from bearing_health.bearing import preset
-from bearing_health.errors import InputFormatError
+from bearing_health.errors import InputFormatError, ParameterError
 from bearing_health.recording import Recording
 import numpy as np
 import pytest
@@ -85,6 +85,14 @@ def test_csv_with_time_column_and_errors(tmp_path):
     bad.write_text('a,b\n1,x\n')
     with pytest.raises(InputFormatError, match='non-numeric'):
         sources.read_input(bad)
+
+
+def test_a_stored_bearing_that_is_not_whole_is_one_clear_error(tmp_path):
+    path = tmp_path / 'partial.csv'
+    path.write_text('# fs_hz = 1000\n# bearing = {"name":"x","kind":"ball"}\n'
+                    + '\n'.join(str(v) for v in range(20)) + '\n')
+    with pytest.raises(ParameterError, match='missing fields'):
+        sources.read_input(path)
 
 
 @pytest.mark.parametrize('suffix', ['.npz', '.mat'])

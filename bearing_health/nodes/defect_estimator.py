@@ -56,7 +56,7 @@ class DefectEstimator(Node):
                            '15.17" (fields: ' + ', '.join(bearing_module.GEOMETRY_FIELDS) + ')',
                            read_only=True)
         self._geometry = bearing_module.parse_geometry(geometry)
-        self.bearing = self._monitored(self._bearing_key)
+        self.bearing = self._bearing_for(self._bearing_key)
         bearing_id = declare(self, 'bearing_id', '',
                              'bearing id in the status name (default: the preset name)',
                              read_only=True)
@@ -126,7 +126,7 @@ class DefectEstimator(Node):
             f'{stale:g} s')
 
     # -- parameters ---------------------------------------------------------------------
-    def _monitored(self, key):
+    def _bearing_for(self, key):
         return bearing_module.custom_geometry(bearing_module.preset(key), 'bearing_geometry',
                                               **self._geometry)
 
@@ -143,11 +143,13 @@ class DefectEstimator(Node):
         window = values.get('window_s', self.window_s)
         try:
             thresholds = DiagnosticThresholds(warn, error, stale)
-            monitored = self._monitored(values.get('bearing', self._bearing_key))
+            monitored = self._bearing_for(values.get('bearing', self._bearing_key))
         except BearingHealthError as problem:
             return rejected(str(problem))
         if min_window > window:
             return rejected(f'min_window_s = {min_window:g}: must be <= window_s ({window:g})')
+        if self.assembler.fs_hz and window * self.assembler.fs_hz > MAX_WINDOW_SAMPLES:
+            return rejected(_window_too_large(self.assembler.fs_hz, window))
         with self._lock:
             self.thresholds = thresholds
             self.monitor.thresholds = thresholds
@@ -179,9 +181,7 @@ class DefectEstimator(Node):
             self.ignored_other_sensor += 1
             return
         if self.window_s * chunk.fs_hz > MAX_WINDOW_SAMPLES:
-            error = MalformedChunkError(OVERSIZED, f'fs_hz = {chunk.fs_hz:g} Hz: a '
-                                        f'{self.window_s:g} s window would hold over '
-                                        f'{MAX_WINDOW_SAMPLES} samples (lower window_s)')
+            error = MalformedChunkError(OVERSIZED, _window_too_large(chunk.fs_hz, self.window_s))
             with self._lock:
                 self.assembler.reject(error)
             self.get_logger().warning(str(error), throttle_duration_sec=5.0)
@@ -308,6 +308,11 @@ class DefectEstimator(Node):
         """Stop the estimation thread."""
         self._stop.set()
         self._worker.join(timeout=10.0)
+
+
+def _window_too_large(fs_hz, window_s):
+    return (f'fs_hz = {fs_hz:g} Hz: a {window_s:g} s window would hold over '
+            f'{MAX_WINDOW_SAMPLES} samples (lower window_s)')
 
 
 def warm_up(estimate_recording, bearing, fs_hz=51200.0, shaft_hz=30.0):

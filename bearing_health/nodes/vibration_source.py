@@ -277,8 +277,10 @@ class VibrationSource(Node):
             for name, value in start.items():
                 setattr(self, name, value)
             self.simulator = self._make_simulator()
-        self.set_parameters_atomically([Parameter(name, value=value)
-                                        for name, value in start.items()])
+        result = self.set_parameters_atomically([Parameter(name, value=value)
+                                                 for name, value in start.items()])
+        if not result.successful:  # (the model runs at the start-up point all the same)
+            self.get_logger().error(f'parameters not set back: {result.reason}')
 
     def _live_point(self):
         return {name: getattr(self, name) for name in LIVE_SIMULATION}
