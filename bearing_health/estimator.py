@@ -126,6 +126,7 @@ class Estimate:
     message: str = ''
     extra: dict = field(default_factory=dict)
     evidence: dict = field(default=None, repr=False, compare=False)
+    bearing: object = field(default=None, repr=False, compare=False)  # (the geometry used)
 
     def to_dict(self):
         """Plain JSON-friendly dict (NaN becomes None)."""
@@ -205,7 +206,7 @@ def estimate_recording(recording, bearing=None, shaft_hz=None, load_n=None, geom
             notes.append('bearing unknown: 6205 assumed')
     if geometry:
         bearing = custom_geometry(bearing, 'given geometry', **geometry)
-    result = Estimate(element_spacing_deg=bearing.element_spacing_deg)
+    result = Estimate(element_spacing_deg=bearing.element_spacing_deg, bearing=bearing)
     try:
         return _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result)
     except BearingHealthError as error:
@@ -222,15 +223,16 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     if fs is None:
         raise SignalError('sample rate unknown: give fs_hz (--fs)')
     fs = float(fs)
-    x, glitches = sig.repair_glitches(sig.check_signal(recording.signal, fs))
-    if glitches:
-        notes.append(f'{glitches} isolated one-sample spike(s) (glitches) replaced by the mean '
-                     'of their neighbours')
+    x = sig.check_signal(recording.signal, fs)
     max_n = int(opt.max_analysis_s * fs)
     if x.size > max_n:
         notes.append(f'first {opt.max_analysis_s:g} s of {x.size / fs:.3g} s analysed '
                      f'(max_analysis_s)')
         x = x[:max_n]
+    x, glitches = sig.repair_glitches(x)
+    if glitches:
+        notes.append(f'{glitches} isolated one-sample spike(s) (glitches) replaced by the mean '
+                     'of their neighbours')
     from_recording = shaft_hz is None
     if from_recording:
         shaft_hz = recording.shaft_hz
@@ -260,13 +262,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                               min_hz=max(2 * max_env_hz, 0.0), spectrum=spectrum)
     if shaft_hz is None:
         return _without_speed(whitened, spectrum, kurt, fs, bearing, max_env_hz, notes, result)
-    spectra = []
-    for band in (kurt.band_hz, None):
-        env, env_fs = sig.squared_envelope_decimated(spectrum, whitened.size, fs, band,
-                                                     max_env_hz)
-        freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
-        # (rel_db: the speed check's too)
-        spectra.append((band, (freqs, amp, det.relative_db(freqs, amp, bearing, shaft_hz))))
+    spectra = [(band, _envelope_lines(spectrum, whitened.size, fs, band, max_env_hz, bearing,
+                                      shaft_hz))
+               for band in (kurt.band_hz, None)]
     decisions = _detect_in_bands(spectra, bearing, shaft_hz, opt)
     decision, band, (freqs, amp, rel_db) = max(decisions, key=lambda d: _best_score(d[0]))
     result.evidence = {'whitened': whitened, 'impact_band_hz': None, 'entry_times_s': None,
@@ -605,6 +603,19 @@ def _octave_speed(decision, factor, shaft_hz, notes, result):
     return _not_assessed(result, notes, note, speed_check)
 
 
+def _envelope_lines(spectrum, n, fs, band_hz, max_env_hz, bearing, shaft_hz):
+    """
+    Return ``(freqs, amp, rel_db)``: the envelope spectrum of a band and its lines' heights.
+
+    ``spectrum`` is the rfft of ``n`` whitened samples; ``rel_db`` is the spectrum over its
+    local background (:func:`bearing_health.detection.relative_db`), which the detection and
+    the speed checks read.
+    """
+    env, env_fs = sig.squared_envelope_decimated(spectrum, n, fs, band_hz, max_env_hz)
+    freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
+    return freqs, amp, det.relative_db(freqs, amp, bearing, shaft_hz)
+
+
 def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
     """
     Return the :class:`~bearing_health.detection.Detection` of each stretch, or None.
@@ -613,22 +624,17 @@ def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
     of its envelope spectrum (the fourth BPFO harmonic of a 4 % ramp at 1800 rpm spreads over
     17 Hz) until none stands out: a faulty bearing had read OK. Each of
     :data:`DRIFT_STRETCHES` stretches (of 8 passes at least) holds a near-steady speed; the
-    same fault family
-    standing out (with the off-speed search's margin) in at least two of them, at fitted
-    speeds further apart than the speed tolerance, says the speed varies.
+    same fault family standing out (with the off-speed search's margin) in at least two of
+    them, at fitted speeds further apart than the speed tolerance, says the speed varies.
     """
     size = whitened.size // DRIFT_STRETCHES
     if size / fs * fault_frequencies(bearing, shaft_hz).bpfo_hz < ev.MIN_PASSES:
         return None
-    found = []
-    for k in range(DRIFT_STRETCHES):
-        part = whitened[k * size:(k + 1) * size]
-        env, env_fs = sig.squared_envelope_decimated(sp_fft.rfft(part), size, fs, band_hz,
-                                                     max_env_hz)
-        freqs, amp = sig.envelope_spectrum(env, env_fs, max_hz=max_env_hz)
-        spectrum = (freqs, amp, det.relative_db(freqs, amp, bearing, shaft_hz))
-        found.append(_detect(spectrum, bearing, shaft_hz, opt.off_speed_tolerance,
-                             opt.detection_threshold_db + OFF_SPEED_MARGIN_DB))
+    found = [_detect(_envelope_lines(sp_fft.rfft(whitened[k * size:(k + 1) * size]), size, fs,
+                                     band_hz, max_env_hz, bearing, shaft_hz),
+                     bearing, shaft_hz, opt.off_speed_tolerance,
+                     opt.detection_threshold_db + OFF_SPEED_MARGIN_DB)
+             for k in range(DRIFT_STRETCHES)]
     kinds = [d.fault_type for d in found if d.fault_type != det.NONE]
     if not kinds:
         return None
@@ -646,10 +652,9 @@ def _varying_speed(drift, shaft_hz, notes, result):
     No fault type or size is given (the events need a steady pass period); the level is WARN.
     """
     kind = next(d.fault_type for d in drift if d is not None)
-    rpms = [60.0 * shaft_hz * d.scale for d in drift if d is not None]
-    speed_check = {
-        'fitting_fault_type': kind, 'stretch_rpm': [None if d is None else
-                                                    60.0 * shaft_hz * d.scale for d in drift]}
+    stretch_rpm = [None if d is None else 60.0 * shaft_hz * d.scale for d in drift]
+    rpms = [rpm for rpm in stretch_rpm if rpm is not None]
+    speed_check = {'fitting_fault_type': kind, 'stretch_rpm': stretch_rpm}
     note = (f'no fault line stands out over the whole record, but a '
             f'{kind.replace("_", " ")} comb does in {len(rpms)} of {len(drift)} '
             f'stretches of it, at {min(rpms):.0f}-{max(rpms):.0f} rpm: the speed varies '

@@ -5,6 +5,7 @@ Multi-process tests are marked ``slow`` and ``ros``; they share one listener nod
 process and start the console scripts of the venv. In-process parameter tests are fast.
 """
 
+import contextlib
 import os
 from pathlib import Path
 import random
@@ -334,13 +335,24 @@ def context():
     rclpy.try_shutdown(context=made)
 
 
+@contextlib.contextmanager
+def in_process(node_class, context, **parameters):
+    """Yield a node of ``node_class`` in this process with ``parameters``; close it after."""
+    from rclpy.parameter import Parameter
+    node = node_class(context=context, parameter_overrides=[
+        Parameter(name, value=value) for name, value in parameters.items()])
+    try:
+        yield node
+    finally:
+        node.close()
+        node.destroy_node()
+
+
 @pytest.mark.ros
 def test_estimator_parameters_reject_invalid_values_and_keep_old_ones(context):
     from rclpy.parameter import Parameter
     from bearing_health.nodes.defect_estimator import DefectEstimator
-    node = DefectEstimator(context=context, parameter_overrides=[
-        Parameter('bearing_id', value='de'), Parameter('warn_size_mm', value=1.5)])
-    try:
+    with in_process(DefectEstimator, context, bearing_id='de', warn_size_mm=1.5) as node:
         assert node.status_name == 'defect_estimator: de'
         result = node.set_parameters([Parameter('warn_size_mm', value=5.0)])[0]
         assert not result.successful and 'error_size_mm' in result.reason
@@ -355,9 +367,6 @@ def test_estimator_parameters_reject_invalid_values_and_keep_old_ones(context):
         assert node.set_parameters([Parameter('window_s', value=2.0)])[0].successful
         assert node.window_s == 2.0
         assert node.current_status().message == 'Node starting up'
-    finally:
-        node.close()
-        node.destroy_node()
 
 
 @pytest.mark.ros
@@ -365,9 +374,7 @@ def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
         context, monkeypatch):
     from rclpy.parameter import Parameter
     from bearing_health.nodes import defect_estimator as module
-    node = module.DefectEstimator(context=context, parameter_overrides=[
-        Parameter('window_s', value=120.0), Parameter('period_s', value=600.0)])
-    try:
+    with in_process(module.DefectEstimator, context, window_s=120.0, period_s=600.0) as node:
         # One chunk at 5 MHz would need a 600-million-sample window: refused and counted
         # (it had raised MemoryError in the callback and killed the node).
         node._on_chunk(chunks.encode_chunk(np.ones(64), 5e6, types=_message_types()))
@@ -398,9 +405,6 @@ def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
             time.sleep(0.05)
         status = node.current_status()
         assert status.level == ERROR and 'estimator failed: boom' in status.message
-    finally:
-        node.close()
-        node.destroy_node()
 
 
 def _message_types():
@@ -413,17 +417,12 @@ def test_estimator_node_monitors_a_bearing_that_is_no_preset(context):
     from rclpy.parameter import Parameter
     from bearing_health.nodes.defect_estimator import DefectEstimator
     geometry = 'elements=16, element_diameter_mm=8.4, pitch_diameter_mm=71.5'
-    node = DefectEstimator(context=context, parameter_overrides=[
-        Parameter('bearing_geometry', value=geometry)])
-    try:
+    with in_process(DefectEstimator, context, bearing_geometry=geometry) as node:
         assert node.bearing.n_elements == 16 and node.bearing.name == 'custom'
         assert node.bearing.pitch_diameter_m == pytest.approx(0.0715)
         # The preset changes underneath; the geometry stays.
         assert node.set_parameters([Parameter('bearing', value='nu209')])[0].successful
         assert node.bearing.kind == 'cylindrical_roller' and node.bearing.n_elements == 16
-    finally:
-        node.close()
-        node.destroy_node()
     with pytest.raises(Exception, match='bearing_geometry'):
         DefectEstimator(context=context, parameter_overrides=[
             Parameter('bearing_geometry', value='elements=many')])
@@ -434,9 +433,7 @@ def test_source_live_changes_reach_the_simulator(context):
     from rclpy.parameter import Parameter
     pytest.importorskip('bearing_health.dynamics')
     from bearing_health.nodes.vibration_source import VibrationSource
-    node = VibrationSource(context=context, parameter_overrides=[
-        Parameter('chunk_samples', value=512), Parameter('wait_for_subscribers', value=1)])
-    try:
+    with in_process(VibrationSource, context, chunk_samples=512, wait_for_subscribers=1) as node:
         assert node.set_parameters([Parameter('shaft_rpm', value=1200.0)])[0].successful
         assert node.simulator.params.shaft_rpm == 1200.0
         assert node.set_parameters([Parameter('defect_length_mm', value=0.0)])[0].successful
@@ -447,9 +444,6 @@ def test_source_live_changes_reach_the_simulator(context):
         result = node.set_parameters([Parameter('shaft_rpm', value=-5.0)])[0]
         assert not result.successful and node.simulator.params.shaft_rpm == 1200.0
         assert not node.set_parameters([Parameter('mode', value='relay')])[0].successful
-    finally:
-        node.close()
-        node.destroy_node()
 
 
 @pytest.mark.ros
@@ -457,9 +451,7 @@ def test_source_goes_back_to_its_start_up_point_after_a_change_the_model_fails(c
     from rclpy.parameter import Parameter
     pytest.importorskip('bearing_health.dynamics')
     from bearing_health.nodes.vibration_source import VibrationSource
-    node = VibrationSource(context=context, parameter_overrides=[
-        Parameter('chunk_samples', value=1024), Parameter('rate_factor', value=100.0)])
-    try:
+    with in_process(VibrationSource, context, chunk_samples=1024, rate_factor=100.0) as node:
         deadline = time.monotonic() + 60.0
         while node.sequence < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -484,9 +476,6 @@ def test_source_goes_back_to_its_start_up_point_after_a_change_the_model_fails(c
         while not node.finished.is_set() and time.monotonic() < deadline:
             time.sleep(0.05)
         assert node.samples_published == target
-    finally:
-        node.close()
-        node.destroy_node()
 
 
 @pytest.mark.ros

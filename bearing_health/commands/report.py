@@ -1,6 +1,5 @@
 """`bearing-health report`: one self-contained report (HTML or multi-panel PNG) of an estimate."""
 
-from bearing_health.bearing import custom_geometry, DEFAULT_PRESET, preset
 from bearing_health.cli_args import add_recording_arguments, estimate_arguments, number
 from bearing_health.progress import Progress
 
@@ -34,10 +33,7 @@ def run(args):
         bar.update(1)
         estimate = estimate_recording(recording, **options)
         bar.update(1)
-        bearing = custom_geometry(
-            options['bearing'] or recording.bearing or preset(DEFAULT_PRESET),
-            'given geometry', **(options['geometry'] or {}))
-        data = report.build_report_data(recording, estimate, bearing=bearing,
+        data = report.build_report_data(recording, estimate, bearing=estimate.bearing,
                                         shaft_hz=options['shaft_hz'], load_n=args.load_n,
                                         depth_mm=args.depth_mm, n_passes=args.passes)
         bar.update(1)
