@@ -1,5 +1,6 @@
 """Dynamic multi-body simulator (issue 4): equilibrium, spectra, events, trends, numerics."""
 
+from dataclasses import replace
 import math
 
 from bearing_health.bearing import fault_frequencies, preset
@@ -86,6 +87,33 @@ def test_static_equilibrium_matches_quasistatic_solver():
     for index in picks:
         expected = solve_equilibrium(bearing, load, cage_angle_rad=cage[index]).inner_ring_y_m
         assert recording.truth['inner_ring_y_m'][index] == pytest.approx(expected, rel=0.01)
+
+
+@pytest.mark.parametrize('clearance_um, load_n',
+                         [(50.0, 10.0), (20.0, 1.0), (200.0, 50.0), (1000.0, 2000.0)])
+def test_static_start_inside_a_clearance_matches_quasistatic_solver(clearance_um, load_n):
+    # A large clearance under a light load: the shaft must travel through the clearance and
+    # slide along one contact to the next (the static start had stopped there).
+    bearing = replace(preset('6205'), radial_clearance_m=clearance_um * 1e-6)
+    params = SimulationParams(bearing=bearing, defect=None, slip_fraction=0.0, gravity=False,
+                              radial_load_n=load_n, initial_cage_angle_rad=0.0)
+    ex, ey = Simulator(params).inner_ring_displacement_m
+    reference = solve_equilibrium(bearing, load_n, cage_angle_rad=0.0)
+    assert ey == pytest.approx(reference.inner_ring_y_m, rel=0.01)
+    assert abs(ex - reference.inner_ring_x_m) < 0.01 * abs(reference.inner_ring_y_m)
+
+
+@pytest.mark.parametrize('clearance_um, load_n, length_mm',
+                         [(50.0, 10.0, None), (50.0, 10.0, 2.0), (0.0, 2000.0, 60.0),
+                          (1000.0, 2000.0, 2.0)])
+def test_static_start_has_no_start_up_transient(clearance_um, load_n, length_mm):
+    bearing = replace(preset('6205'), radial_clearance_m=clearance_um * 1e-6)
+    defect = None if length_mm is None else OuterRaceDefect.from_mm(length_mm, 0.3)
+    params = SimulationParams(bearing=bearing, defect=defect, radial_load_n=load_n,
+                              shaft_rpm=1200.0, slip_fraction=0.01, seed=1)
+    signal = simulate(params, 0.1).signal
+    head = int(0.01 * params.fs_hz)
+    assert np.max(np.abs(signal[:head])) < 3.0 * np.max(np.abs(signal[head:]))
 
 
 def test_total_element_load_balances_the_radial_load():

@@ -29,6 +29,32 @@ TRUTH_KEYS = ('element_index', 'entry_times_s', 'entry_angles_rad', 'exit_times_
               'restress_times_s')
 
 
+def _line_step(shaft_residual, s, p, r, move):
+    """
+    Return ``(step, residual there)`` along a Newton ``move`` of the static shaft position.
+
+    The full move is kept when it lowers the residual. Otherwise the step goes to the minimum
+    of the potential energy along the move: the residual is minus the energy's gradient and
+    the energy is convex in the shaft position (Hertz contacts of massless elements), so
+    ``residual . move`` falls monotonically through zero there (bisection). Halving the move
+    until the residual falls stalls where the shaft must slide along one contact to the next
+    (a clearance at light load): the residual rises on the way there.
+    """
+    trial = shaft_residual(s + move, p)
+    if np.max(np.abs(trial)) < np.max(np.abs(r)) or not float(np.dot(r, move)) > 0.0 \
+            or float(np.dot(trial, move)) >= 0.0:
+        return move, trial
+    lo, hi = 0.0, 1.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if float(np.dot(shaft_residual(s + mid * move, p), move)) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    step = 0.5 * (lo + hi) * move
+    return step, shaft_residual(s + step, p)
+
+
 @dataclass(frozen=True)
 class StepInfo:
     """How the integrator was set up: steps and the frequencies they come from."""
@@ -282,6 +308,7 @@ class Simulator:
             on_shaft, _ = self._ring_forces(s_try, p_fixed)
             return on_shaft + load + shaft_weight - cfg[mdl.K_S] * s_try
 
+        s = self._in_contact_along_load(shaft_residual, p, total / magnitude, s - p, scale)
         worst = math.inf
         for _ in range(8):  # fixed point on the pedestal, damped Newton on the shaft
             r = shaft_residual(s, p)
@@ -295,18 +322,15 @@ class Simulator:
                     ds[k] = step
                     jac[:, k] = (shaft_residual(s + ds, p) - shaft_residual(s - ds, p)) / (
                         2 * step)
-                jac += np.eye(2) * (1e-9 * np.max(np.abs(jac)) + 1e-3)
+                # (The residual falls as the shaft presses in: dr/ds is negative definite, and
+                # the regulariser deepens it, or a flat direction would step uphill.)
+                jac -= np.eye(2) * (1e-9 * np.max(np.abs(jac)) + 1e-3)
                 move = np.linalg.solve(jac, -r)
                 move_max = np.max(np.abs(move))
                 if move_max > scale:
                     move *= scale / move_max
-                for _ in range(30):
-                    trial = shaft_residual(s + move, p)
-                    if np.max(np.abs(trial)) < np.max(np.abs(r)):
-                        break
-                    move *= 0.5
+                move, r = _line_step(shaft_residual, s, p, r, move)
                 s = s + move
-                r = trial
             _, on_pedestal = self._ring_forces(s, p)
             p_new = (on_pedestal + support_weight) / cfg[mdl.K_P]
             shift = p_new - p
@@ -324,6 +348,35 @@ class Simulator:
         self.y[mdl.XS], self.y[mdl.YS] = s
         self.y[mdl.XP], self.y[mdl.YP] = p
         self.y[mdl.YB] = p[1] - cfg[mdl.M_R] * g / cfg[mdl.K_R]
+
+    @staticmethod
+    def _in_contact_along_load(shaft_residual, p, direction, guess, scale):
+        """
+        Return a shaft start that carries the load along its direction (Newton's start).
+
+        Inside the clearance (or over a long spall) no element touches: the residual is flat
+        there and Newton's steps stall. Along the load's direction the contact force grows
+        monotonically with the shaft's travel, so the travel that balances the load's
+        component is bracketed (doubling) and found by bisection.
+        """
+        def along(travel):
+            return float(np.dot(shaft_residual(p + direction * travel, p), direction))
+
+        if along(float(np.dot(guess, direction))) <= 0.0:
+            return p + guess  # the guess already carries the load: keep it
+        lo, hi = 0.0, max(float(np.linalg.norm(guess)), scale)
+        for _ in range(40):
+            if along(hi) <= 0.0:
+                break
+            lo, hi = hi, 2.0 * hi
+        else:
+            return p + guess
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if along(mid) > 0.0 else (lo, mid)
+            if hi - lo < 1e-6 * scale:
+                break
+        return p + direction * hi
 
     # --- public ---------------------------------------------------------------------------
     @property
