@@ -630,19 +630,38 @@ def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=N
     return [shifted[part].mean(axis=0) for part in parts], size
 
 
+class _EntryTrace(NamedTuple):
+    """The high-passed coherent mean that :func:`coherent_entry` reads, and how it was made."""
+
+    y: np.ndarray  # the trace over the ensemble window
+    sigma: float  # its noise deviation
+    mean: np.ndarray  # the coherent mean (whole, with margins)
+    high_pass: np.ndarray  # the high-pass's frequency response (rfft bins)
+    offset: int  # index of the window's first sample in ``mean``
+
+
+def _high_passed_from(trace, index):
+    """Return the trace's share (over its window) of the coherent mean from ``index`` on."""
+    later = trace.mean.copy()
+    later[:trace.offset + max(int(index), 0)] = 0.0
+    n = later.size
+    y = _smooth(sp_fft.irfft(sp_fft.rfft(later) * trace.high_pass, n), 3)
+    return y[trace.offset:trace.offset + trace.y.size]
+
+
 def _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, floor_share):
     """Return the whitened coherent mean above ``low_hz`` (window ``crop``) and its noise."""
     # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
     # reshape a long hump).
     ramp = np.clip(sp_fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
-    y = _smooth(sp_fft.irfft(mean_spec * (0.5 - 0.5 * np.cos(math.pi * ramp)), mean_n),
-                3)[crop]
+    high_pass = 0.5 - 0.5 * np.cos(math.pi * ramp)
+    y = _smooth(sp_fft.irfft(mean_spec * high_pass, mean_n), 3)[crop]
     quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
     # The noise deviation, floored at a small share of the largest excursion before the exit
     # (a clean record's own slow ripple is no de-stress).
     sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
                 floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
-    return y, sigma
+    return _EntryTrace(y, sigma, sp_fft.irfft(mean_spec, mean_n), high_pass, crop.start)
 
 
 def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
@@ -663,8 +682,9 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     pivots, that is the de-stress (a long, shallow one under the level, ended by a swing).
     """
     pivot_n = max(1, int(round(pivot_s * fs_hz)))
-    y, sigma = _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n,
-                            floor_share)
+    trace = _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n,
+                         floor_share)
+    y, sigma = trace.y, trace.sigma
     # The previous pass's ring-down: the search starts after the first quiet stretch, two
     # pivots and half a period of the slowest ringing the band passes (a zero crossing of
     # that ring-down is no calm).
@@ -679,19 +699,21 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     # The first two samples in a row beyond the level, of one sign.
     big = np.abs(y[start:stop]) > level * sigma
     sign = np.sign(y[start:stop])
-    first = np.flatnonzero(big[:-1] & big[1:] & (sign[:-1] == sign[1:]))
-    if not first.size:
+    first = start + np.flatnonzero(big[:-1] & big[1:] & (sign[:-1] == sign[1:]))
+    k = _first_own_excursion(trace, first, pivot_n, stop + 1)
+    if k is None:
         raise SignalError('no de-stress excursion in the coherent ensemble')
-    k = start + int(first[0])
     z = math.copysign(1.0, y[k]) * y
     if broad_check:
         # A long, shallow de-stress can stay under the level while the swing of opposite sign
         # that ends it does not: look for a sustained excursion of the other sign within one
         # and a half pivots before, in means over a pivot (their noise is sigma / sqrt(pivot)).
+        # (Less what the hump itself spreads ahead through the high-pass: a pre-echo.)
         span = max(3, pivot_n)
         lo = max(start, k - int(1.5 * pivot_n) - span)
         if k - lo > span:
-            sums = np.concatenate(([0.0], np.cumsum(-z[lo:k])))
+            before = z[lo:k] - math.copysign(1.0, y[k]) * _high_passed_from(trace, k)[lo:k]
+            sums = np.concatenate(([0.0], np.cumsum(-before)))
             means = (sums[span:] - sums[:-span]) / span
             limit = broad_level * sigma * math.sqrt(3.0 / span)
             if means.size and means.max() > limit:
@@ -714,6 +736,34 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     return max(float(start), 2.0 * edges[0] - edges[1])
 
 
+def _first_own_excursion(trace, candidates, pivot_n, exit_at, max_checks=32):
+    """
+    Return the first of ``candidates`` (indices) that is no pre-echo of a later event, or None.
+
+    A candidate is two samples in a row beyond the level of one sign. The zero-phase
+    high-pass spreads a later event with net area (a de-stress step, or an exit of the
+    textbook exp x sin shape) ahead of itself: a candidate is such a pre-echo when what the
+    samples from a pivot after it, or from the exit burst at ``exit_at`` if sooner, put there
+    (the echo) is at least what is left of it, or of the other sign. After a refusal the next
+    sample is skipped (the candidates run in stretches; ``max_checks`` bounds the cost).
+    """
+    refused_until = -1
+    checks = 0
+    for k in candidates:
+        k = int(k)
+        if k < refused_until:
+            continue
+        if checks >= max_checks:
+            return None
+        checks += 1
+        echo = _high_passed_from(trace, max(k + 3, min(k + pivot_n, exit_at)))[k:k + 2]
+        own = trace.y[k:k + 2] - echo
+        if np.all(np.abs(own) > np.abs(echo)) and np.all(own * trace.y[k:k + 2] > 0.0):
+            return k
+        refused_until = k + 2
+    return None
+
+
 def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, stop, pivot_s,
                        opt):
     """Return :func:`coherent_entry` for one coherent mean, or None when none stands out."""
@@ -734,13 +784,15 @@ def _check_fallback_entry(mean_spec, entry_i, coherent_args, stop, opt):
     after the reading the gap is not resolved (a short spall at high speed whose de-stress
     and exit merge). ``coherent_args`` as for :func:`_coherent_entry_of`.
     """
-    mean_n, margin_n, size, fs_hz, low_hz, start, _, pivot_s, _ = coherent_args
+    mean_n, margin_n, size, fs_hz, low_hz, start, last, pivot_s, _ = coherent_args
     pivot_n = max(1, int(round(pivot_s * fs_hz)))
-    y, sigma = _entry_trace(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz, low_hz,
-                            start, stop, pivot_n, opt.coherent_floor_share)
+    trace = _entry_trace(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz, low_hz,
+                         start, stop, pivot_n, opt.coherent_floor_share)
     e0 = max(int(math.floor(entry_i)), 0)
-    near = np.abs(y[e0:min(stop, e0 + 2 * pivot_n + 2)])
-    if not near.size or near.max() < opt.coherent_entry_level * sigma:
+    # (An excursion of its own: no pre-echo of the exit, :func:`_first_own_excursion`.)
+    near = np.flatnonzero(np.abs(trace.y[e0:min(stop, e0 + 2 * pivot_n + 2)])
+                          >= opt.coherent_entry_level * trace.sigma)
+    if _first_own_excursion(trace, e0 + near, pivot_n, last + 1) is None:
         raise SignalError('no de-stress follows the entry reading before the exit: the '
                           f'entry-to-exit gap is not resolved at {fs_hz:g} Hz (it happens to '
                           'a short spall at high speed, whose events merge, to one outside the '

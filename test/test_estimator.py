@@ -9,7 +9,7 @@ from bearing_health.errors import ParameterError
 from bearing_health.estimator import estimate_recording
 from bearing_health.recording import Recording
 from bearing_health.sources import write_recording
-from estimator_synthetic import spall_signal
+from estimator_synthetic import spall_signal, textbook_signal
 import numpy as np
 import pytest
 
@@ -63,6 +63,36 @@ def test_a_short_pivot_at_high_speed_is_no_exit_contact():
                                        bearing=bearing), decide_aliasing=False)
     tolerance_mm = speed * 3.0 / fs * 1e3  # the markers' timing uncertainty, 3 samples
     assert res.defect_size_mm_baseline == pytest.approx(speed * gap_s * 1e3, abs=tolerance_mm)
+
+
+@pytest.mark.parametrize('gap_s', [2e-4, 3e-4])
+def test_a_textbook_short_gap_is_read_from_its_own_entry(gap_s):
+    # The textbook exit response exp(-zeta w t) sin(w_d t) and the load's step back have a
+    # net area, which the entry trace's zero-phase high-pass spread ahead of the exit as a
+    # ramp of one sign: it was read as the de-stress, 40-63 samples early (2.8-3.9 mm at
+    # ERROR for a 0.5 mm spall).
+    bearing = preset('6205')
+    fs = 51200.0
+    for seed in (1, 2, 3):
+        x, _, _ = textbook_signal(fs, 1.5, fault_frequencies(bearing, SHAFT_HZ).bpfo_hz,
+                                  gap_s, entry_share=0.3, seed=seed)
+        res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=SHAFT_HZ,
+                                           bearing=bearing), decide_aliasing=False)
+        assert res.extra['gap_ms'] * 1e-3 == pytest.approx(gap_s, abs=5.0 / fs)
+
+
+def test_exit_impulses_without_an_entry_are_not_sized():
+    # No de-stress at all, only textbook exit impulses: their pre-echo through the high-pass
+    # had been sized 3.4-4.5 mm at ERROR.
+    bearing = preset('6205')
+    fs = 51200.0
+    for gap_s in (2e-4, 1e-3):
+        x, _, _ = textbook_signal(fs, 1.5, fault_frequencies(bearing, SHAFT_HZ).bpfo_hz,
+                                  gap_s, entry_share=0.0, restore=False, seed=1)
+        res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=SHAFT_HZ,
+                                           bearing=bearing), decide_aliasing=False)
+        assert res.fault_type == 'outer_race' and not np.isfinite(res.defect_size_mm)
+        assert 'entry' in res.message and res.level == 'WARN'
 
 
 def test_single_precision_samples_give_the_same_estimate(spall):
