@@ -220,15 +220,16 @@ def locate_impacts(envelope, fs_hz, period_s, tolerance=0.12, floor=None):
     return np.array([_parabolic(envelope, int(p)) for p in peaks])
 
 
-def _onto_high_band_burst(impacts, energy, period_n, reach_n, min_ratio=10.0):
+def _onto_high_band_burst(impacts, energy, period_n, reach_n, after_n=None, min_ratio=10.0):
     """
     Move the located impact train onto the passes' strongest high-band burst, when elsewhere.
 
     The exit re-stress dominates the band above the de-stress (physics.md B). A train that the
     kurtogram band located on another event (a strong de-stress under a soft sensor mount at
-    light load) carries less than ``1 / min_ratio`` of the pass's high-band peak (``energy``,
-    above its median) within ``reach_n`` samples of its positions: then every position moves
-    by the peak's offset in the pass ensemble.
+    light load, or a de-stress whose mode the band holds) carries less than ``1 / min_ratio``
+    of the pass's high-band peak (``energy``, above its median) from ``reach_n`` samples before
+    its positions to ``after_n`` (default ``reach_n``) after them, where the exit burst is
+    looked for next: then every position moves by the peak's offset in the pass ensemble.
     """
     half = int(0.5 * period_n)
     idx = np.rint(impacts).astype(int)
@@ -238,7 +239,8 @@ def _onto_high_band_burst(impacts, energy, period_n, reach_n, min_ratio=10.0):
     ensemble = energy[idx[:, None] + np.arange(-half, half + 1)[None, :]].mean(axis=0)
     floor = float(np.median(ensemble))
     top = int(np.argmax(ensemble))
-    own = float(np.max(ensemble[max(0, half - reach_n):half + reach_n + 1]))
+    after_n = reach_n if after_n is None else min(after_n, reach_n)
+    own = float(np.max(ensemble[max(0, half - reach_n):half + after_n + 1]))
     if ensemble[top] - floor <= min_ratio * max(own - floor, 0.0):
         return impacts
     return impacts + float(top - half)
@@ -988,7 +990,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # How far the timing band's burst may lie from the located impact (the kurtogram band may
     # peak a little later than the burst in the wider timing band).
     reach = int(round((2.0 * pivot_s + 0.05 * period_s) * fs_hz))
-    impacts = _onto_high_band_burst(impacts, e_t, period_n, reach)
+    post_n = max(4, int(round(2.0 * pivot_s * fs_hz)))  # the window after each impact
+    impacts = _onto_high_band_burst(impacts, e_t, period_n, reach, post_n)
     # Window before each impact: clear of the previous pass's impact (slip included).
     intervals_n = np.diff(impacts)
     single = intervals_n[intervals_n < 1.5 * period_n]
@@ -1002,7 +1005,6 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         raise SignalError(f'the pass intervals scatter by {slip_n:.0f} samples of '
                           f'{interval_n:.0f}: no window before the impacts is clear of the '
                           'previous pass (impacts of another source, or a speed that varies)')
-    post_n = max(4, int(round(2.0 * pivot_s * fs_hz)))
     offsets = np.arange(-pre_n, post_n + 1)
     idx0 = np.rint(impacts).astype(int)
     ok = (idx0 - pre_n >= 0) & (idx0 + post_n < n)

@@ -303,3 +303,20 @@ def test_an_impact_at_the_entry_reading_is_no_de_stress():
     assert not ev._impact_at(burst, 70.0, 6, 1.0, 0, 112.0)
     # Only the exit burst's own spread near a reading just before it: no impact either.
     assert not ev._impact_at(burst, 110.0, 6, 1.0, 0, 117.0)
+
+
+def test_a_train_on_the_entry_moves_onto_the_exit_burst_beyond_the_window_after_it():
+    # The kurtogram's band held the de-stress's mode: the train sat on the entries, and the
+    # exit burst 40 samples later lay inside the check's reach (45) but past the window that
+    # the exit is looked for in (21 after the impact): it stayed, and the exit was read on
+    # the entry's own response (a 1 ms gap read 0.23-0.47 ms).
+    period_n, n_passes = 400, 30
+    energy = np.full(period_n * (n_passes + 2), 1.0)
+    entries = period_n * np.arange(1, n_passes + 1)
+    energy[entries] += 5.0
+    energy[entries + 40] += 200.0
+    moved = ev._onto_high_band_burst(entries.astype(float), energy, period_n, 45, 21)
+    assert np.allclose(moved, entries + 40)
+    # Within the window after the impact, the train stays (the exit onset is read there).
+    kept = ev._onto_high_band_burst(entries.astype(float), energy, period_n, 45, 45)
+    assert np.allclose(kept, entries)
