@@ -2,7 +2,7 @@
 # acceleration in g) in real time, looping, and monitor it. Set input_path to a CWRU file, e.g.
 #   --ros-args --params-file cwru_relay.yaml \
 #     -p input_path:=../shared/data/cwru/1797_OR@6_21_DE48.npz
-vibration_source:
+/**/vibration_source:
   ros__parameters:
     mode: relay
     input_path: ''
@@ -14,7 +14,7 @@ vibration_source:
     loop: true
     rate_factor: 1.0
     chunk_samples: 4096
-defect_estimator:
+/**/defect_estimator:
   ros__parameters:
     bearing: '6205'
     bearing_id: cwru_drive_end

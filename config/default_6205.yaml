@@ -2,7 +2,7 @@
 # outer-race spall, streamed at 51.2 kHz and monitored by the estimator.
 # ros2 run bearing_health vibration_source --ros-args --params-file default_6205.yaml
 # ros2 run bearing_health defect_estimator --ros-args --params-file default_6205.yaml
-vibration_source:
+/**/vibration_source:
   ros__parameters:
     mode: simulate
     bearing: '6205'
@@ -15,7 +15,7 @@ vibration_source:
     chunk_samples: 4096
     sensor_id: 0
     seed: 0
-defect_estimator:
+/**/defect_estimator:
   ros__parameters:
     bearing: '6205'
     bearing_id: drive_end

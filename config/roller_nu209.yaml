@@ -1,6 +1,6 @@
 # Cylindrical roller bearing: simulated 209 CRB (Harris & Kotzalas) at 1500 rpm and 5 kN
 # with a 3 mm outer-race spall.
-vibration_source:
+/**/vibration_source:
   ros__parameters:
     mode: simulate
     bearing: nu209
@@ -10,7 +10,7 @@ vibration_source:
     defect_depth_mm: 0.3
     fs_hz: 51200.0
     chunk_samples: 4096
-defect_estimator:
+/**/defect_estimator:
   ros__parameters:
     bearing: nu209
     bearing_id: nu209

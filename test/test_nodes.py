@@ -349,6 +349,34 @@ def in_process(node_class, context, **parameters):
 
 
 @pytest.mark.ros
+def test_a_parameter_file_reaches_nodes_in_a_namespace():
+    # The README's fleet form: -r __ns:=/line1/motor3 --params-file ...; keys that named the
+    # bare node matched no namespaced node, and the file was silently ignored.
+    from bearing_health.nodes.defect_estimator import DefectEstimator
+    from bearing_health.nodes.vibration_source import VibrationSource
+    private_domain()
+    path = Path(__file__).resolve().parents[1] / 'config' / 'roller_nu209.yaml'
+    made = rclpy.Context()
+    rclpy.init(args=['--ros-args', '-r', '__ns:=/line1/motor3', '--params-file', str(path)],
+               context=made)
+    try:
+        for node_class, expected in ((VibrationSource, {'bearing': 'nu209',
+                                                        'shaft_rpm': 1500.0}),
+                                     (DefectEstimator, {'bearing': 'nu209',
+                                                        'error_size_mm': 4.0})):
+            node = node_class(context=made)
+            try:
+                assert node.get_namespace() == '/line1/motor3'
+                for name, value in expected.items():
+                    assert node.get_parameter(name).value == value
+            finally:
+                node.close()
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=made)
+
+
+@pytest.mark.ros
 def test_estimator_parameters_reject_invalid_values_and_keep_old_ones(context):
     from rclpy.parameter import Parameter
     from bearing_health.nodes.defect_estimator import DefectEstimator

@@ -48,7 +48,8 @@ def test_config_files_use_ros_parameters_form():
     yaml = pytest.importorskip('yaml')
     for path in sorted((REPO / 'config').glob('*.yaml')):
         content = yaml.safe_load(path.read_text())
-        assert set(content) <= {'vibration_source', 'defect_estimator'}, path.name
+        # ('/**/': in any namespace: a bare node name misses a namespaced node, silently.)
+        assert set(content) <= {'/**/vibration_source', '/**/defect_estimator'}, path.name
         for node, body in content.items():
             assert set(body) == {'ros__parameters'}, (path.name, node)
 
