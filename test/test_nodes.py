@@ -507,6 +507,40 @@ def test_source_goes_back_to_its_start_up_point_after_a_change_the_model_fails(c
 
 
 @pytest.mark.ros
+@pytest.mark.parametrize('arguments', [['-p', 'shaft_rpm'], ['--params-file', 'no/such.yaml']])
+def test_unreadable_ros_arguments_are_one_line_exit_2(arguments):
+    # rclpy.init raised RCLError: a traceback for a typo or a relative path run elsewhere.
+    private_domain()
+    done = subprocess.run(executable('vibration_source') + ['--ros-args'] + arguments,
+                          env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert 'vibration_source: error:' in done.stderr and 'Traceback' not in done.stderr
+
+
+@pytest.mark.ros
+def test_help_prints_usage_and_does_not_start_the_node():
+    done = subprocess.run(executable('defect_estimator') + ['--help'], env=dict(os.environ),
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.startswith('usage: defect_estimator')
+
+
+@pytest.mark.ros
+def test_whole_numbers_and_numeric_preset_names_are_taken(context):
+    # -p shaft_rpm:=1500 arrives as an integer and -p bearing:=6203 as one too: rclpy had
+    # refused both (INTEGER for DOUBLE / STRING), at start-up and at runtime.
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes.vibration_source import VibrationSource
+    with in_process(VibrationSource, context, shaft_rpm=1500, bearing=6203) as node:
+        assert node.get_parameter('shaft_rpm').value == 1500.0
+        assert node.get_parameter('bearing').value == '6203'
+        assert node.simulator.params.shaft_rpm == 1500.0
+        result = node.set_parameters([Parameter('shaft_rpm', value=1200)])[0]
+        assert result.successful and node.get_parameter('shaft_rpm').value == 1200.0
+        result = node.set_parameters([Parameter('shaft_rpm', value='fast')])[0]
+        assert not result.successful and node.get_parameter('shaft_rpm').value == 1200.0
+
+
+@pytest.mark.ros
 def test_bad_startup_parameter_is_one_line_exit_2():
     private_domain()
     command = executable('defect_estimator') + ['--ros-args', '-p', 'warn_size_mm:=500.0']

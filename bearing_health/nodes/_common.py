@@ -5,6 +5,7 @@ The nodes hold no physics or signal processing: they translate parameters and me
 calls of the plain modules and back.
 """
 
+import os
 import sys
 
 from bearing_health.errors import BearingHealthError
@@ -36,6 +37,9 @@ def declare(node, name, default, description, low=None, high=None, read_only=Fal
     if choices:
         text += f' (one of: {", ".join(choices)})'
     descriptor = ParameterDescriptor(name=name, description=text, read_only=read_only)
+    overrides = getattr(node, '_parameter_overrides', {})  # (from --ros-args and yaml files)
+    if name in overrides:
+        overrides[name] = _in_declared_type(overrides[name], default)
     if low is not None and high is not None:
         if isinstance(default, bool):
             pass
@@ -50,6 +54,35 @@ def declare(node, name, default, description, low=None, high=None, read_only=Fal
     if choices and value not in choices:
         raise InvalidParameterValueException(name, value, f'must be one of {", ".join(choices)}')
     return value
+
+
+def _in_declared_type(parameter, default):
+    """
+    Return ``parameter`` as the type of ``default`` where a user's form differs harmlessly.
+
+    ``-p shaft_rpm:=1500`` arrives as an integer and ``-p bearing:=6203`` as one too: rclpy
+    refuses both for a float or a string parameter. A whole number becomes the float, a
+    number the preset name it spells; anything else is left for rclpy to refuse.
+    """
+    from rclpy.parameter import Parameter
+    value = parameter.value
+    if isinstance(value, bool) or isinstance(default, bool):
+        return parameter
+    if isinstance(default, float) and isinstance(value, int):
+        return Parameter(parameter.name, value=float(value))
+    if isinstance(default, str) and isinstance(value, (int, float)) and float(value).is_integer():
+        return Parameter(parameter.name, value=str(int(value)))
+    return parameter
+
+
+def accept_user_forms(node):
+    """Have ``node`` take the forms of :func:`_in_declared_type` at runtime too."""
+    def convert(parameters):
+        return [_in_declared_type(parameter, node.get_parameter(parameter.name).value)
+                if node.has_parameter(parameter.name) else parameter
+                for parameter in parameters]
+
+    node.add_pre_set_parameters_callback(convert)
 
 
 def check_choice(name, value, choices):
@@ -80,6 +113,14 @@ def flush(publishers, timeout_s=5.0):
     return all(publisher.wait_for_all_acked(timeout) for publisher in publishers)
 
 
+def _usage(make_node, name):
+    """Return the ``--help`` text of a node's console script ``name``."""
+    summary = (make_node.__doc__ or '').strip().splitlines()[0] if make_node.__doc__ else ''
+    return (f'usage: {name} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] '
+            f'[-r __ns:=/NAMESPACE]]\n\n{summary}\n\nIts parameters, ranges and defaults: '
+            'README.md, "Parameters"; on a running node `ros2 param describe`.')
+
+
 def run_node(make_node, args=None, executor_factory=None):
     """
     Initialise rclpy, build and spin a node until Ctrl-C / SIGTERM, then shut down cleanly.
@@ -88,7 +129,19 @@ def run_node(make_node, args=None, executor_factory=None):
     ``destroy_node()``. Bad parameters (out of range, wrong type) and this package's errors
     print one line and exit with status 2.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    args = list(args if args is not None else sys.argv)
+    name = os.path.basename(args[0]) if args else make_node.__name__
+    own = args[1:args.index('--ros-args')] if '--ros-args' in args else args[1:]
+    if '-h' in own or '--help' in own:
+        print(_usage(make_node, name))
+        return 0
+    try:
+        rclpy.init(args=args)
+    except Exception as error:  # rclpy's RCLError: an unreadable --params-file, a bad -p rule
+        if type(error).__name__ != 'RCLError':
+            raise
+        print(f'{name}: error: {str(error).splitlines()[0]}', file=sys.stderr)
+        return 2
     node = None
     status = 0
     try:
@@ -104,7 +157,7 @@ def run_node(make_node, args=None, executor_factory=None):
         pass
     except (BearingHealthError, ParameterException, InvalidParameterTypeException,
             InvalidParameterValueException) as error:
-        print(f'{make_node.__name__}: error: {error}', file=sys.stderr)
+        print(f'{name}: error: {error}', file=sys.stderr)
         status = 2
     finally:
         if node is not None:

@@ -23,8 +23,9 @@ from bearing_health.chunks import ChunkAssembler, MalformedChunkError, OVERSIZED
 from bearing_health.diagnostics import BearingMonitor, DiagnosticThresholds
 from bearing_health.errors import BearingHealthError
 from bearing_health.estimator import estimate_recording, LEVEL_ERROR
-from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare,
-                                          DIAGNOSTICS_QOS, rejected, run_node)
+from bearing_health.nodes._common import (accept_user_forms, accepted, check_choice,
+                                          CHUNK_QOS, declare, DIAGNOSTICS_QOS, rejected,
+                                          run_node)
 from bearing_health.recording import Recording
 from bearing_health.sizing import MAX_LOAD_N
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -106,6 +107,7 @@ class DefectEstimator(Node):
         self._last_diag_s = 0.0
         self._last_estimate_diag_s = 0.0
         self.add_on_set_parameters_callback(self._on_parameters)
+        accept_user_forms(self)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
         self.estimate_pub = self.create_publisher(Float64MultiArray, '~/estimate', 10)

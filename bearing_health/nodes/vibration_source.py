@@ -23,8 +23,8 @@ from bearing_health.bearing import MAX_SHAFT_HZ
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.dynamics.params import SENSOR_NOISE_FLOOR_M_S2
 from bearing_health.errors import BearingHealthError, SimulationError
-from bearing_health.nodes._common import (accepted, check_choice, CHUNK_QOS, declare, flush,
-                                          rejected, run_node)
+from bearing_health.nodes._common import (accept_user_forms, accepted, check_choice,
+                                          CHUNK_QOS, declare, flush, rejected, run_node)
 from bearing_health.sizing import MAX_LOAD_N
 import numpy as np
 from rclpy.node import Node
@@ -117,6 +117,7 @@ class VibrationSource(Node):
             self.recording = self._load_recording()
         self._startup_point = self._live_point()  # (where to go back if the model fails)
         self.add_on_set_parameters_callback(self._on_parameters)
+        accept_user_forms(self)
         self.publisher = self.create_publisher(Float64MultiArray, 'vibration', CHUNK_QOS)
         self.sequence = 0
         self.samples_published = 0
