@@ -44,7 +44,8 @@ ESTIMATE_KEYS = (
     'defect_size_mm_corrected_long', 'detection_confidence', 'shaft_hz', 'bpfo_hz',
     'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg', 'element_spacing_deg')
 STREAM_KEYS = ('chunks_received', 'chunks_used', 'chunks_lost', 'gaps', 'duplicates',
-               'out_of_order', 'fs_changes', 'restarts', 'time_gaps', 'malformed')
+               'out_of_order', 'fs_changes', 'restarts', 'time_gaps', 'malformed',
+               'other_sensor')
 
 
 @dataclass(frozen=True)
@@ -60,18 +61,24 @@ class DiagnosticThresholds:
         Defect size from which the status is ERROR, mm (> warn_size_mm).
     stale_timeout_s : float
         Without data for this long the status is STALE, seconds (> 0).
+    size_hold_s : float
+        A window that finds the same fault but cannot size it keeps the level of the last
+        sized one for this long, seconds (0: off). A steady spall whose size some windows
+        miss (a weak impact train in them) would otherwise flap between levels.
 
     """
 
     warn_size_mm: float = 1.0
     error_size_mm: float = 3.0
     stale_timeout_s: float = 3.0
+    size_hold_s: float = 10.0
 
     def __post_init__(self):
         require_range('warn_size_mm', self.warn_size_mm, 0.0, 100.0, low_inclusive=False)
         require_range('error_size_mm', self.error_size_mm, 0.0, 100.0, low_inclusive=False)
         require_range('stale_timeout_s', self.stale_timeout_s, 0.0, 3600.0,
                       low_inclusive=False)
+        require_range('size_hold_s', self.size_hold_s, 0.0, 3600.0)
         if self.error_size_mm <= self.warn_size_mm:
             raise ParameterError('error_size_mm', self.error_size_mm,
                                  f'must be > warn_size_mm ({self.warn_size_mm:g})')
@@ -220,6 +227,20 @@ def stream_summary(counters):
     return ', '.join(parts)
 
 
+def _refused(counters):
+    """Return what a counters dict shows arriving but refused ('' when nothing)."""
+    if not counters:
+        return ''
+    parts = []
+    if counters.get('malformed'):
+        last = counters.get('last_malformed', '').split(':')[0]
+        parts.append(f'{counters["malformed"]} chunks refused (last: {last})')
+    if counters.get('other_sensor'):
+        parts.append(f'{counters["other_sensor"]} chunks of other sensor ids (sensor_id '
+                     'takes one)')
+    return ', '.join(parts)
+
+
 def _loses_data(counters):
     """Whether a counters dict shows chunks lost, rejected or cut off from the window."""
     return bool(counters) and any(counters.get(key) for key in (
@@ -278,6 +299,7 @@ class BearingMonitor:
         self.estimate = None
         self.estimate_info = {}
         self.estimate_time_s = None
+        self.sized = None  # (estimate, time) of the last estimate with a size
 
     def data_received(self, now_s):
         """Record that valid data arrived at ``now_s`` (monotonic seconds)."""
@@ -293,6 +315,21 @@ class BearingMonitor:
         self.estimate = dict(estimate)
         self.estimate_info = dict(info or {})
         self.estimate_time_s = now_s
+        if estimate.get('fault_detected') and finite_or_none(
+                estimate.get('defect_size_mm')) is not None:
+            self.sized = (self.estimate, now_s)
+
+    def _held(self, now_s):
+        """Return the last sized estimate and its age when it holds the level now, or None."""
+        if self.sized is None or not self.estimate.get('fault_detected'):
+            return None
+        sized, at_s = self.sized
+        age_s = now_s - at_s
+        if (finite_or_none(self.estimate.get('defect_size_mm')) is not None
+                or sized.get('fault_type') != self.estimate.get('fault_type')
+                or age_s > self.thresholds.size_hold_s):
+            return None
+        return sized, age_s
 
     def status(self, now_s, counters=None, filled_s=None, window_s=None):
         """
@@ -314,22 +351,31 @@ class BearingMonitor:
             values += estimate_values(self.estimate, self.thresholds)
             values += [(key, format_value(value)) for key, value in self.estimate_info.items()]
             values.append(('estimate_age_s', format_value(now_s - self.estimate_time_s)))
+        else:  # (the level rules are part of every status)
+            values += [(key, format_value(float(getattr(self.thresholds, key))))
+                       for key in ('warn_size_mm', 'error_size_mm')]
         if filled_s is not None:
             values.append(('data_held_s', format_value(float(filled_s))))
         if window_s is not None:
             values.append(('window_s', format_value(float(window_s))))
         values += stream_values(counters)
         values.append(('stale_timeout_s', format_value(float(timeout))))
+        refused = _refused(counters)
         if self.last_data_s is None:
             waited = now_s - self.start_time_s
             if waited < timeout:
                 level, message = OK, STARTING_UP
+            elif refused:
+                # (chunks arrive but none is usable: a misconfigured stream, not a quiet one)
+                level, message = ERROR, f'no usable vibration data in {waited:.1f} s: {refused}'
             else:
                 level, message = STALE, f'no vibration data received in {waited:.1f} s'
         elif now_s - self.last_data_s >= timeout:
             level = STALE
             message = (f'no vibration data for {now_s - self.last_data_s:.1f} s '
                        f'(stale_timeout_s {timeout:g})')
+            if refused:
+                level, message = ERROR, f'no usable vibration data: {refused}'
         elif self.estimate is None:
             # (a stream that loses data may never fill a window: not a healthy-looking OK)
             level = WARN if _loses_data(counters) else OK
@@ -340,6 +386,11 @@ class BearingMonitor:
                     message = 'window full: first estimate pending'
         else:
             level, message = classify(self.estimate, self.thresholds)
+            held = self._held(now_s)
+            if held is not None and classify(held[0], self.thresholds)[0] > level:
+                level, message = classify(held[0], self.thresholds)
+                message += f' (sized {held[1]:.0f} s ago; this window found it, unsized)'
+                values.append(('size_held_s', format_value(held[1])))
         if self.last_data_s is not None:
             values.append(('data_age_s', format_value(now_s - self.last_data_s)))
         summary = stream_summary(counters)

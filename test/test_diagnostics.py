@@ -110,3 +110,44 @@ def test_a_window_that_could_not_be_judged_is_a_warning():
                        level='WARN', message='the given shaft speed looks wrong: check --rpm')
     level, message = classify(unknown, RULES)
     assert level == WARN and message.startswith('not assessed') and '--rpm' in message
+
+
+def test_an_unsized_window_of_the_same_fault_keeps_the_last_sized_level():
+    # CWRU's 0.021 in record relayed in 2 s windows: one in three finds the outer-race fault
+    # but no impact train to time it by, and the status flapped ERROR -> WARN -> ERROR.
+    monitor = BearingMonitor('defect_estimator: de', 'sensor 0', RULES, start_time_s=0.0)
+    monitor.data_received(1.0)
+    monitor.estimate_ready(estimate(defect_size_mm=3.4), 1.0)
+    assert monitor.status(1.1).level == ERROR
+    monitor.estimate_ready(estimate(defect_size_mm=None), 2.0)
+    held = monitor.status(2.1)
+    assert held.level == ERROR and '3.40' in held.message and 'unsized' in held.message
+    assert float(held.as_dict()['size_held_s']) == pytest.approx(1.1)
+    assert held.as_dict()['defect_size_mm'] == ''  # (this window's own figure: none)
+    # Not past the hold, not for another fault type, not when nothing is found.
+    monitor.data_received(11.4)
+    assert monitor.status(11.5).level == WARN
+    monitor.estimate_ready(estimate(defect_size_mm=3.4), 12.0)
+    monitor.estimate_ready(estimate(defect_size_mm=None, fault_type='inner_race'), 13.0)
+    assert monitor.status(13.1).level == WARN
+    monitor.estimate_ready(estimate(fault_detected=False, defect_size_mm=None), 13.2)
+    assert monitor.status(13.3).level == OK
+    off = BearingMonitor('n', 'h', DiagnosticThresholds(size_hold_s=0.0), start_time_s=0.0)
+    off.data_received(1.0)
+    off.estimate_ready(estimate(defect_size_mm=3.4), 1.0)
+    off.estimate_ready(estimate(defect_size_mm=None), 2.0)
+    assert off.status(2.1).level == WARN
+
+
+def test_chunks_that_arrive_but_are_refused_are_no_silent_stale():
+    # max_chunk_samples below the chunk size, or sensor_id set to another sensor: the status
+    # said "no vibration data received" while chunks kept arriving.
+    monitor = BearingMonitor('defect_estimator: de', 'sensor 0', RULES, start_time_s=0.0)
+    refused = {'chunks_received': 0, 'malformed': 62, 'last_malformed': 'oversized: 4096'}
+    status = monitor.status(5.0, counters=refused)
+    assert status.level == ERROR and '62 chunks refused (last: oversized)' in status.message
+    other = monitor.status(5.0, counters={'chunks_received': 0, 'other_sensor': 40})
+    assert other.level == ERROR and 'other sensor ids' in other.message
+    assert monitor.status(5.0, counters={'chunks_received': 0}).level == STALE
+    # The level rules are part of every status, estimate or not.
+    assert monitor.status(5.0).as_dict()['error_size_mm'] == '3.0'

@@ -78,6 +78,8 @@ class DefectEstimator(Node):
                         100.0)
         stale = declare(self, 'stale_timeout_s', 3.0, 'STALE without data for this long, s',
                         0.1, 600.0)
+        hold = declare(self, 'size_hold_s', 10.0, 'an unsized window of the same fault keeps '
+                       'the last sized level this long, s (0 = off)', 0.0, 3600.0)
         self.shaft_rpm = declare(self, 'shaft_rpm', 0.0,
                                  'shaft speed override, rpm (0 = from the chunks)', 0.0,
                                  60.0 * MAX_SHAFT_HZ)
@@ -90,7 +92,7 @@ class DefectEstimator(Node):
                           read_only=True)
         self.sensor_id = declare(self, 'sensor_id', -1,
                                  'only chunks of this sensor id (-1 = any)', -1, 1 << 30)
-        self.thresholds = DiagnosticThresholds(warn, error, stale)
+        self.thresholds = DiagnosticThresholds(warn, error, stale, hold)
         namespace = self.get_namespace()
         self.bearing_id = bearing_id or self._bearing_key
         self.hardware_id = hardware_id or f'{self.bearing.name} @ {namespace}'
@@ -141,10 +143,11 @@ class DefectEstimator(Node):
         warn = values.get('warn_size_mm', self.thresholds.warn_size_mm)
         error = values.get('error_size_mm', self.thresholds.error_size_mm)
         stale = values.get('stale_timeout_s', self.thresholds.stale_timeout_s)
+        hold = values.get('size_hold_s', self.thresholds.size_hold_s)
         min_window = values.get('min_window_s', self.min_window_s)
         window = values.get('window_s', self.window_s)
         try:
-            thresholds = DiagnosticThresholds(warn, error, stale)
+            thresholds = DiagnosticThresholds(warn, error, stale, hold)
             monitored = self._bearing_for(values.get('bearing', self._bearing_key))
         except BearingHealthError as problem:
             return rejected(str(problem))
@@ -281,7 +284,9 @@ class DefectEstimator(Node):
         """Return the :class:`~bearing_health.diagnostics.StatusData` to publish now."""
         with self._lock:
             assembler = self.assembler
-            return self.monitor.status(time.monotonic(), counters=assembler.counters.as_dict(),
+            counters = dict(assembler.counters.as_dict(),
+                            other_sensor=self.ignored_other_sensor)
+            return self.monitor.status(time.monotonic(), counters=counters,
                                        filled_s=assembler.filled_s, window_s=self.window_s)
 
     def publish_diagnostics(self):
