@@ -495,6 +495,7 @@ def _size_panel(estimate, summary, bearing):
         'uncertainty_mm': finite_or_none(summary.get('uncertainty_mm')),
         'one_spacing_mm': spacing_mm, 'element_spacing_deg': spacing_deg,
         'beyond_one_spacing': bool(summary.get('beyond_one_spacing')),
+        'one_spacing_decided': summary.get('one_spacing_decided') is not False,
         'aliasing_evidence': evidence,
         'level': summary.get('level'), 'message': summary.get('message', ''),
     }
@@ -733,6 +734,8 @@ def _draw_spacing_ruler(ax, size, truth):
                     else 'aliasing: not assessed (no size)')
     elif size['beyond_one_spacing']:
         decision = 'aliasing: LONGER than one spacing, unaliased size reported'
+    elif not size.get('one_spacing_decided', True):
+        decision = 'aliasing: undecided, within one spacing assumed'
     else:
         decision = 'aliasing: shorter than one spacing'
     if value is not None:
@@ -785,20 +788,13 @@ def draw_summary(ax, data):
     """Draw the estimate (and the ground truth for simulations) as a small table."""
     ax.axis('off')
     summary, truth = data['summary'], data.get('truth') or {}
-    rows = [
-        ('fault', summary.get('fault_type'), None),
-        ('level', summary.get('level'), None),
-        ('detection confidence', summary.get('detection_confidence'), None),
-        ('defect size (mm)', summary.get('defect_size_mm'), truth.get('defect_size_mm')),
-        ('baseline size (mm)', summary.get('defect_size_mm_baseline'), None),
-        ('uncertainty (mm)', summary.get('uncertainty_mm'), None),
-        ('entry-exit angle (deg)', summary.get('entry_exit_angle_deg'),
-         truth.get('entry_exit_angle_deg_mean')),
-        ('defect angle (deg)', summary.get('defect_angle_deg'), truth.get('defect_angle_deg')),
-        ('beyond one spacing', summary.get('beyond_one_spacing'),
-         truth.get('beyond_one_spacing')),
-        ('passes used', summary.get('passes_used'), len(truth.get('exit_times_s', [])) or None),
-    ]
+    rows = [(name, summary.get(key), _truth_of(key, truth)) for name, key in (
+        ('fault', 'fault_type'), ('level', 'level'),
+        ('detection confidence', 'detection_confidence'),
+        ('defect size (mm)', 'defect_size_mm'), ('baseline size (mm)', 'defect_size_mm_baseline'),
+        ('uncertainty (mm)', 'uncertainty_mm'), ('entry-exit angle (deg)', 'entry_exit_angle_deg'),
+        ('defect angle (deg)', 'defect_angle_deg'), ('beyond one spacing', 'beyond_one_spacing'),
+        ('passes used', 'passes_used'))]
     header = ['', 'estimate'] + (['ground truth'] if truth else [])
     cells = [[name, _fmt(est)] + ([_fmt(tru) if tru is not None else '-'] if truth else [])
              for name, est, tru in rows]
@@ -898,12 +894,29 @@ def render_png(data, path, dpi=80):
     return path
 
 
+def _truth_of(key, truth):
+    """Return the simulation's ground truth for an estimate field, or None."""
+    if key == 'passes_used':
+        return len(truth.get('exit_times_s', [])) or None
+    return truth.get({'entry_exit_angle_deg': 'entry_exit_angle_deg_mean'}.get(key, key))
+
+
 def render_html(data, path):
     """Write a self-contained HTML report (summary table, embedded base64 PNGs); return path."""
     path = Path(path)
     title = html.escape(_title(data))
-    rows = ''.join(f'<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fmt(v))}</td></tr>'
-                   for k, v in data['summary'].items() if not isinstance(v, (list, dict)))
+    truth = data.get('truth') or {}
+
+    def cells(key, value):
+        known = _truth_of(key, truth) if truth else None
+        return (f'<td>{html.escape(_fmt(value))}</td>'
+                + (f'<td>{html.escape(_fmt(known)) if known is not None else "-"}</td>'
+                   if truth else ''))
+    header = '<tr><th></th><th>estimate</th>' + ('<th>ground truth</th>' if truth else '') + \
+        '</tr>'
+    rows = header + ''.join(f'<tr><th>{html.escape(str(k))}</th>{cells(k, v)}</tr>'
+                            for k, v in data['summary'].items()
+                            if not isinstance(v, (list, dict)))
     sections = []
     for name, _ in PANELS:
         if name == 'summary':

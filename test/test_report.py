@@ -142,6 +142,25 @@ def test_simulated_report_shows_ground_truth(simulated, tmp_path):
     assert len(truth['exit_times_s']) == len(recording.truth['exit_times_s'])
     assert data['meta']['simulated']
     decode_png(report.write_report(data, tmp_path / 'sim.png').read_bytes())
+    # The HTML summary carries the truth beside the estimate too (it had no such column).
+    text = report.write_report(data, tmp_path / 'sim.html').read_text()
+    assert '<th>ground truth</th>' in text
+    assert f'<th>defect_size_mm</th><td>{report._fmt(estimate.defect_size_mm)}</td>' \
+        f'<td>{report._fmt(truth["defect_size_mm"])}</td>' in text
+
+
+def test_an_undecided_spacing_is_not_drawn_as_shorter(simulated):
+    # The panel said "shorter than one spacing" where the estimate said "undecided ...
+    # within one spacing assumed".
+    _, estimate, data = simulated
+    size = dict(data['size'], one_spacing_decided=False, beyond_one_spacing=False)
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+    figure, ax = pyplot.subplots()
+    report._draw_spacing_ruler(ax, size, data.get('truth'))
+    assert ax.get_title(loc='left').startswith('aliasing: undecided, within one spacing')
+    pyplot.close(figure)
 
 
 def test_minmax_decimation_keeps_the_extremes():
