@@ -82,8 +82,8 @@ def add_recording_arguments(parser):
                         help="shaft speed, rpm (default: the file's; without one, no fault type)")
     parser.add_argument('--load-n', type=number(0, MAX_LOAD_N, low_inclusive=False), default=None,
                         help="radial load, newtons (default: the file's, else 1000 N assumed)")
-    parser.add_argument('--fs', type=number(0, 1e8, low_inclusive=False), default=None,
-                        help='sample rate, hertz (overrides the file)')
+    parser.add_argument('--fs', '--fs-hz', dest='fs', type=number(0, 1e8, low_inclusive=False),
+                        default=None, help='sample rate, hertz (overrides the file)')
     parser.add_argument('--channel', default=None,
                         help='channel: DE/FE/BA (CWRU), CSV column, WAV index or bag topic')
     parser.add_argument('--depth-mm', type=number(0, 50, low_inclusive=False), default=None,

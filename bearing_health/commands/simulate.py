@@ -60,7 +60,7 @@ def add_arguments(parser):
                              'displacement in the ground truth')
     parser.add_argument('--duration-s', type=number(0, 1e5, low_inclusive=False), default=2.0,
                         help='simulated time, seconds')
-    parser.add_argument('--fs', type=number(1000, 1e6), default=51200.0,
+    parser.add_argument('--fs', '--fs-hz', dest='fs', type=number(1000, 1e6), default=51200.0,
                         help='output sample rate, Hz')
     parser.add_argument('--seed', type=number(0, integer=True), default=1,
                         help='seed of the slip and the noise')

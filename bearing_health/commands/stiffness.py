@@ -103,6 +103,10 @@ def run(args):
         check_png_path(args.plot)  # before the work
     started = time.perf_counter()
     sweep = stiffness_sweep(bearing, args.load_n, defect=defect, cage_steps=args.cage_steps)
+    first_s = time.perf_counter() - started
+    # (The first call compiles and caches the kernels: the sweep's own time is a second's.)
+    started = time.perf_counter()
+    stiffness_sweep(bearing, args.load_n, defect=defect, cage_steps=args.cage_steps)
     elapsed = time.perf_counter() - started
     result = sweep.to_dict()
     result['radial_clearance_um'] = bearing.radial_clearance_m * 1e6
@@ -127,7 +131,8 @@ def run(args):
               f'({math.degrees(defect.angle_rad(bearing)):.2f} deg), '
               f'{defect.depth_m * 1e3:g} mm deep, centre '
               f'{math.degrees(defect.centre_angle_rad):g} deg from the load-zone centre')
-    print(f'{args.cage_steps} cage angles in {elapsed:.3f} s; element spacing '
+    print(f'{args.cage_steps} cage angles in {1e3 * elapsed:.1f} ms (the first call, with '
+          f'start-up, {first_s:.2f} s); element spacing '
           f'{result["element_spacing_deg"]:.2f} deg')
     for label, key, unit, scale in (('k_yy', 'k_yy_n_per_m', 'N/m', 1.0),
                                     ('k_xx', 'k_xx_n_per_m', 'N/m', 1.0),
