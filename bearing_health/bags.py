@@ -15,7 +15,7 @@ from pathlib import Path
 
 from bearing_health import chunks
 from bearing_health.bearing import BearingGeometry
-from bearing_health.errors import InputFormatError, ParameterError
+from bearing_health.errors import InputFormatError, ParameterError, require_range
 from bearing_health.recording import Recording
 import numpy as np
 
@@ -315,9 +315,26 @@ def vibration_topics(path):
     return [info.topic for info in bag_topics(path) if info.msgtype == chunks.MSGTYPE]
 
 
+def _absolute(topic):
+    # (a relative name resolves in the root namespace: 'line1/vibration' is '/line1/vibration')
+    topic = str(topic).strip()
+    return '/' + topic.strip('/') if topic else topic
+
+
+def _describe_topics(infos, most=8):
+    """Say a bag's topics with their types and message counts, on one line."""
+    listed = [f'{info.topic} ({info.msgtype}, {info.message_count} messages)'
+              for info in infos[:most]]
+    if len(infos) > most:
+        listed.append(f'and {len(infos) - most} more')
+    return ', '.join(listed) or 'none'
+
+
 def read_chunks(path, topic=None):
     """
     Decode the vibration chunks of a bag.
+
+    ``topic`` may be given relative (``line1/vibration`` is ``/line1/vibration``).
 
     Returns
     -------
@@ -326,18 +343,24 @@ def read_chunks(path, topic=None):
         order and the list of :class:`chunks.MalformedChunkError` of the rejected messages.
 
     """
-    candidates = vibration_topics(path)
+    infos = bag_topics(path)
+    candidates = [info.topic for info in infos if info.msgtype == chunks.MSGTYPE]
     if topic is None:
         if not candidates:
-            raise InputFormatError(f'{path}: no std_msgs/msg/Float64MultiArray topic (vibration '
-                                   'chunks) in this bag')
+            raise InputFormatError(f'{path}: no {chunks.MSGTYPE} topic (vibration chunks) in '
+                                   f'this bag; it holds: {_describe_topics(infos)}')
         # Topics named ...vibration first; the first that holds valid chunks is read.
         named = [name for name in candidates if name.rstrip('/').endswith('vibration')]
         order = named + [name for name in candidates if name not in named]
-    elif topic not in candidates:
-        raise InputFormatError(f'topic = {topic!r}: not a vibration topic of {path}; available: '
-                               f'{", ".join(candidates) or "none"}')
     else:
+        topic = _absolute(topic)
+        if topic not in candidates:
+            found = [info.msgtype for info in infos if info.topic == topic]
+            what = (f'a {found[0]} topic of {path}, not {chunks.MSGTYPE} (vibration chunks)'
+                    if found else f'not a topic of {path}')
+            raise InputFormatError(f'topic = {topic!r}: {what}; vibration topics: '
+                                   f'{", ".join(candidates) or "none"}; the bag holds: '
+                                   f'{_describe_topics(infos)}')
         order = [topic]
     for name in order:
         good, bad = _decode_topic(path, name)
@@ -358,38 +381,134 @@ def _decode_topic(path, topic):
     return good, bad
 
 
+def drop_repeats(chunk_list):
+    """
+    Drop chunks that repeat an earlier one (sequence, start time, rate and samples).
+
+    Returns ``(unique chunks in bag order, number dropped)``. Chunks that share a sequence number
+    but not their start time or samples are kept: a restarted source reuses sequence numbers.
+    """
+    seen = {}
+    unique = []
+    for chunk in chunk_list:
+        same = seen.setdefault((chunk.sequence, chunk.start_time_ns, chunk.fs_hz), [])
+        if any(np.array_equal(other.samples, chunk.samples) for other in same):
+            continue
+        same.append(chunk)
+        unique.append(chunk)
+    return unique, len(chunk_list) - len(unique)
+
+
 def contiguous_runs(chunk_list):
     """
-    Split chunks into runs of consecutive sequence numbers and one sample rate.
+    Split one sensor's chunks into stretches contiguous in sequence, time, rate and units.
 
-    Chunks are sorted by sequence number and duplicates (same sequence) dropped first. Returns
-    a list of lists of chunks.
+    Repeats are dropped first (:func:`drop_repeats`). A chunk continues the chunk of the previous
+    sequence number that ends where it starts (:func:`chunks.leaves_time_gap`, as the node's
+    assembler), at the stretch's rate (:func:`chunks.same_rate`) and in the same units; of
+    several, the nearest before it in bag order (a source restarted with its clock). Returns the
+    stretches (lists of chunks in sequence order) in time order.
     """
-    ordered = {}
-    for chunk in chunk_list:
-        ordered.setdefault(chunk.sequence, chunk)
+    unique, _ = drop_repeats(chunk_list)
+    by_sequence = {}
+    for index, chunk in enumerate(unique):
+        by_sequence.setdefault(chunk.sequence, []).append(index)
+    run_of = {}
+    continued = set()
     runs = []
-    for sequence in sorted(ordered):
-        chunk = ordered[sequence]
-        if runs and runs[-1][-1].sequence + 1 == sequence and runs[-1][-1].fs_hz == chunk.fs_hz:
-            runs[-1].append(chunk)
+    for sequence in sorted(by_sequence):
+        for index in by_sequence[sequence]:
+            chunk = unique[index]
+            options = [before for before in by_sequence.get(sequence - 1, ())
+                       if before not in continued and _continues(run_of[before], chunk)]
+            if options:
+                before = min(options, key=lambda item: (item > index, abs(item - index)))
+                continued.add(before)
+                run = run_of[before]
+                run.append(chunk)
+            else:
+                run = [chunk]
+                runs.append((index, run))
+            run_of[index] = run
+    runs.sort(key=lambda item: (item[1][0].start_time_ns, item[0]))
+    return [run for _, run in runs]
+
+
+def _continues(run, chunk):
+    last = run[-1]
+    # (against the stretch's first rate too, so that a rate cannot creep step by step)
+    return (last.units == chunk.units and chunks.same_rate(run[0].fs_hz, chunk.fs_hz)
+            and chunks.same_rate(last.fs_hz, chunk.fs_hz)
+            and not chunks.leaves_time_gap(last.end_time_ns, chunk))
+
+
+def _breaks(runs):
+    """Say why consecutive stretches (in time order) are apart, e.g. ``'1 restart'``."""
+    counts = {}
+    for before, after in zip(runs, runs[1:]):
+        last, first = before[-1], after[0]
+        if first.sequence <= last.sequence:
+            kind = 'restart'
+        elif first.sequence > last.sequence + 1:
+            kind = 'sequence gap'
+        elif not chunks.same_rate(last.fs_hz, first.fs_hz):
+            kind = 'rate change'
+        elif last.units != first.units:
+            kind = 'units change'
         else:
-            runs.append([chunk])
-    return runs
+            kind = 'time gap'
+        counts[kind] = counts.get(kind, 0) + 1
+    return ', '.join(f'{count} {kind}{"s" if count > 1 else ""}'
+                     for kind, count in counts.items())
 
 
-def read_vibration_bag(path, topic=None):
+def _one_sensor(path, topic, good, sensor_id):
+    """Return the chunks of one sensor; refuse to guess when a topic carries several."""
+    sensors = {}
+    for chunk in good:
+        sensors.setdefault(chunk.sensor_id, []).append(chunk)
+    listing = ', '.join(f'{key} ({len(items)} chunks)' for key, items in sorted(sensors.items()))
+    if sensor_id is None:
+        if len(sensors) > 1:
+            # Never mixed: two sensors' chunks share sequence numbers and times.
+            raise InputFormatError(f'{path}:{topic}: chunks of {len(sensors)} sensors on one '
+                                   f'topic (sensor_id {listing}); choose one with sensor_id '
+                                   f'(bearing-health estimate --sensor-id N)')
+        return next(iter(sensors.values()))
+    number = require_range('sensor_id', sensor_id, 0)
+    wanted = int(number)
+    if wanted != number or wanted not in sensors:
+        raise ParameterError('sensor_id', sensor_id, f'must be a sensor of {path}:{topic}: '
+                                                     f'{listing}')
+    return sensors[wanted]
+
+
+def _run_rate(run):
+    """Return the rate of a stretch: the reported one, or the mean over the stretch."""
+    if all(chunk.fs_hz == run[0].fs_hz for chunk in run):
+        return run[0].fs_hz
+    # (samples over the time they span: each chunk lasts n / fs)
+    return sum(chunk.n_samples for chunk in run) / sum(chunk.duration_s for chunk in run)
+
+
+def read_vibration_bag(path, topic=None, sensor_id=None):
     """
-    Read a bag's vibration topic as one :class:`Recording`.
+    Read one sensor of a bag's vibration topic as one :class:`Recording`.
 
-    Chunks are put in sequence order; if the stream has gaps or sample-rate changes, the
-    longest contiguous run is returned (``source`` says so). The operating point is combined
-    over the run with :func:`chunks.operating_point`, exactly as the online estimator does.
+    Chunks are put in sequence order. If the stream has gaps, repeats, source restarts, holes in
+    the start times, or changes of rate or units, the longest stretch contiguous in all of them
+    is returned (see :func:`contiguous_runs`; ``source`` says what was left out). A topic that
+    carries several sensors (``sensor_id`` of the header) needs ``sensor_id``. The operating
+    point is combined over the run with :func:`chunks.operating_point`, exactly as the online
+    estimator does.
     """
     topic, good, bad = read_chunks(path, topic)
-    runs = contiguous_runs(good)
+    good = _one_sensor(path, topic, good, sensor_id)
+    unique, repeats = drop_repeats(good)
+    runs = contiguous_runs(unique)
     run = max(runs, key=lambda items: sum(chunk.n_samples for chunk in items))
     signal = np.concatenate([chunk.samples for chunk in run])
+    fs_hz = _run_rate(run)
     shaft_hz, load_n = chunks.operating_point(
         [(chunk.n_samples, chunk.shaft_hz, chunk.load_n) for chunk in run])
     source = f'{path}:{topic}'
@@ -400,10 +519,19 @@ def read_vibration_bag(path, topic=None):
     if speeds and max(speeds) > 1.02 * min(speeds):
         source += (f' (shaft speed varies {min(speeds):.4g}-{max(speeds):.4g} Hz over the run: '
                    f'the estimate assumes one speed, {shaft_hz:.4g} Hz)')
-    if len(runs) > 1 or bad:
-        source += (f' (chunks {run[0].sequence}..{run[-1].sequence}: longest contiguous run of '
-                   f'{len(runs)}; {len(bad)} malformed)')
+    rates = [chunk.fs_hz for chunk in run]
+    if max(rates) > min(rates):
+        source += (f' (reported rate {min(rates):.10g}-{max(rates):.10g} Hz: one rate within '
+                   f'{chunks.FS_TOLERANCE:g}, read as {fs_hz:.10g} Hz)')
+    if len(runs) > 1:
+        left = [chunk for other in runs if other is not run for chunk in other]
+        source += (f' (chunks {run[0].sequence}..{run[-1].sequence} from '
+                   f'{run[0].start_time_s:.6g} s: longest contiguous run of {len(runs)}; left '
+                   f'out {len(left)} chunks ({sum(chunk.duration_s for chunk in left):.4g} s), '
+                   f'split off by {_breaks(runs)})')
+    if repeats or bad:
+        source += f' ({repeats} repeated chunks dropped; {len(bad)} malformed)'
     units = chunks.UNITS.get(run[0].units, 'other')
-    return Recording(signal=signal, fs_hz=run[0].fs_hz, shaft_hz=shaft_hz, load_n=load_n,
+    return Recording(signal=signal, fs_hz=fs_hz, shaft_hz=shaft_hz, load_n=load_n,
                      bearing=_stored_bearing(path), start_time_s=run[0].start_time_s,
                      channel=f'sensor{run[0].sensor_id} ({units})', source=source)

@@ -56,6 +56,11 @@ MAX_FS_HZ = 1e7
 # The least hole in consecutive chunks' start times read as lost samples, ns (arrival stamps
 # jitter by about a millisecond).
 TIME_GAP_FLOOR_NS = 5_000_000
+# Relative difference under which two chunks' rates are one rate. A driver reporting its
+# measured rate jitters by ~1e-7 (51200 +- 0.01 Hz) and crystal clocks err by < 100 ppm, while
+# a real change of rate is percents; 1e-4 moves a 100 Hz fault line by 0.01 Hz, far below the
+# bin of a 1 s window.
+FS_TOLERANCE = 1e-4
 
 (I_VERSION, I_SEQUENCE, I_SEC, I_NANOSEC, I_FS, I_SHAFT, I_LOAD, I_SENSOR, I_COUNT,
  I_UNITS) = range(HEADER_LENGTH)
@@ -321,6 +326,23 @@ def split_samples(n_total, chunk_samples):
             for start in range(0, int(n_total), chunk_samples)]
 
 
+def same_rate(fs_a, fs_b):
+    """Return whether two sample rates are one rate (within :data:`FS_TOLERANCE`)."""
+    return abs(fs_a - fs_b) <= FS_TOLERANCE * max(fs_a, fs_b)
+
+
+def leaves_time_gap(end_ns, chunk):
+    """
+    Return whether ``chunk`` does not follow on from a stream that ended at ``end_ns``.
+
+    A hole (or overlap) of over half a chunk, two samples and 5 ms, whichever is most, is
+    lost samples at the source; less is stamp jitter and rounding.
+    """
+    slack_ns = max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
+                   2.0 * round(1e9 / chunk.fs_hz), TIME_GAP_FLOOR_NS)
+    return abs(chunk.start_time_ns - end_ns) > slack_ns
+
+
 def operating_point(pieces):
     """
     Combine per-chunk operating points over a window.
@@ -363,7 +385,7 @@ class StreamCounters:
     out_of_order : int
         Chunks that arrived after a later one (re-ordered in the buffer, or dropped if late).
     fs_changes : int
-        Changes of sample rate (each resets the window).
+        Changes of sample rate by more than :data:`FS_TOLERANCE` (each resets the window).
     restarts : int
         Sequence numbers that went far backwards (source restarted; the window resets).
     time_gaps : int
@@ -536,13 +558,6 @@ class ChunkAssembler:
             return 'appended' if sequence not in self._pending else 'buffered'
         return 'buffered'
 
-    def _leaves_time_gap(self, chunk):
-        # (half a chunk, and 5 ms: a driver stamping arrival times jitters by less; two
-        # samples: rounding)
-        slack_ns = max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
-                       2.0 * self._tolerance_ns(), TIME_GAP_FLOOR_NS)
-        return abs(chunk.start_time_ns - self._end_ns) > slack_ns
-
     def _tolerance_ns(self):
         return round(1e9 / self.fs_hz) if self.fs_hz else 0
 
@@ -556,13 +571,16 @@ class ChunkAssembler:
             del self._seen[next(iter(self._seen))]
 
     def _append(self, chunk):
-        if self.fs_hz is not None and chunk.fs_hz != self.fs_hz:
+        if self.fs_hz is not None and not same_rate(chunk.fs_hz, self.fs_hz):
             self.counters.fs_changes += 1
             self._reset_window()
-        elif self._filled and self._leaves_time_gap(chunk):
+        elif self._filled and leaves_time_gap(self._end_ns, chunk):
             self.counters.time_gaps += 1
             self._reset_window()
-        self.fs_hz = chunk.fs_hz
+        if self._filled == 0:
+            # (a window keeps the rate of its first chunk: reported rates that jitter within
+            # FS_TOLERANCE neither creep nor resize the window)
+            self.fs_hz = chunk.fs_hz
         self._remember(chunk)
         self._expected = chunk.sequence + 1
         self._end_ns = chunk.end_time_ns

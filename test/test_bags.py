@@ -132,3 +132,136 @@ def test_writer_refuses_bad_arguments(tmp_path):
     (tmp_path / 'exists').mkdir()
     with pytest.raises(ParameterError, match='must not exist'):
         bags.open_writer(tmp_path / 'exists', 'mcap')
+
+
+def _write_chunks(path, pieces, topic='/vibration', fs=25600.0, storage='mcap'):
+    """
+    Write chunks ``(samples, sequence, start_ns, extra)``, stored when their last sample is.
+
+    ``extra`` holds further :func:`chunks.encode_chunk` arguments and ``delay_ns``, added to the
+    receive time.
+    """
+    store = bags.typestore()
+    writer = bags.open_writer(path, storage)
+    connection = bags.add_topic(writer, topic, chunks.MSGTYPE)
+    for samples, sequence, start_ns, extra in pieces:
+        options = {'fs_hz': fs, 'shaft_hz': 29.5, **extra}
+        delay_ns = options.pop('delay_ns', 0)
+        msg = chunks.encode_chunk(samples, start_time_ns=start_ns, sequence=sequence,
+                                  types=store, **options)
+        stamp = start_ns + round(len(samples) * 1e9 / options['fs_hz']) + delay_ns
+        writer.write(connection, stamp, store.serialize_cdr(msg, chunks.MSGTYPE))
+    writer.close()
+    return path
+
+
+def _stream(signal, n=1000, fs=25600.0, t0_ns=0, first=0, **extra):
+    """Return the chunk pieces of a signal, one source run from ``t0_ns``."""
+    return [(signal[start:stop], first + index, t0_ns + round(start * 1e9 / fs), dict(extra))
+            for index, (start, stop) in enumerate(chunks.split_samples(signal.size, n))]
+
+
+def test_two_sensors_on_one_topic_are_never_mixed(tmp_path):
+    zero, one = _recording(n=8000).signal, _recording(n=8000, seed=4).signal
+    pieces = []
+    for mine, other in zip(_stream(zero, sensor_id=0), _stream(one, sensor_id=1)):
+        pieces += [other, mine]  # (same sequence numbers and times, sensor 1 first)
+    path = _write_chunks(tmp_path / 'two', pieces)
+    with pytest.raises(InputFormatError, match=r'2 sensors on one topic \(sensor_id 0 \(8 '
+                                               r'chunks\), 1 \(8 chunks\)\); choose one'):
+        bags.read_vibration_bag(path)
+    np.testing.assert_array_equal(bags.read_vibration_bag(path, sensor_id=0).signal, zero)
+    back = bags.read_vibration_bag(path, sensor_id=1)
+    np.testing.assert_array_equal(back.signal, one)
+    assert back.channel == 'sensor1 (m/s^2)'
+    with pytest.raises(ParameterError, match=r'sensor_id = 5: must be a sensor of .*0 \(8'):
+        bags.read_vibration_bag(path, sensor_id=5)
+
+
+def test_a_source_restart_is_read_as_its_own_run(tmp_path):
+    first, second = _recording(n=6000).signal, _recording(n=10_000, seed=4).signal
+    later = _write_chunks(tmp_path / 'later', _stream(first) + _stream(second, t0_ns=5 * 10**9))
+    back = bags.read_vibration_bag(later)
+    np.testing.assert_array_equal(back.signal, second)
+    assert back.start_time_s == pytest.approx(5.0)
+    assert 'left out 6 chunks (0.2344 s), split off by 1 restart' in back.source
+    # A source that restarts its clock too: the same sequence numbers and start times again,
+    # told apart by the times the bag received them.
+    again = _write_chunks(tmp_path / 'again',
+                          _stream(first) + _stream(second, delay_ns=5 * 10**9))
+    back = bags.read_vibration_bag(again)
+    np.testing.assert_array_equal(back.signal, second)
+    assert 'split off by 1 restart' in back.source
+
+
+def test_a_hole_in_the_start_times_is_not_spliced(tmp_path):
+    signal = _recording(n=10_000).signal
+    pieces = _stream(signal)
+    # Contiguous sequence numbers, 0.25 s lost at the DAQ before chunk 4.
+    pieces = pieces[:4] + [(samples, sequence, start + 250_000_000, extra)
+                           for samples, sequence, start, extra in pieces[4:]]
+    back = bags.read_vibration_bag(_write_chunks(tmp_path / 'hole', pieces))
+    np.testing.assert_array_equal(back.signal, signal[4000:])
+    assert 'left out 4 chunks (0.1562 s), split off by 1 time gap' in back.source
+    # Exact repeats are dropped and said.
+    back = bags.read_vibration_bag(_write_chunks(tmp_path / 'twice', pieces + pieces[6:]))
+    np.testing.assert_array_equal(back.signal, signal[4000:])
+    assert '4 repeated chunks dropped' in back.source
+
+
+def test_a_measured_rate_that_jitters_is_one_rate(tmp_path):
+    signal = _recording(n=20_000).signal
+    rates = 51200.0 + np.random.default_rng(1).uniform(-0.01, 0.01, size=20)
+    pieces = [(samples, sequence, round(sequence * 1000e9 / 51200.0), {'fs_hz': fs})
+              for (samples, sequence, _, _), fs in zip(_stream(signal), rates)]
+    back = bags.read_vibration_bag(_write_chunks(tmp_path / 'jitter', pieces))
+    np.testing.assert_array_equal(back.signal, signal)
+    assert back.fs_hz == pytest.approx(51200.0, abs=0.01)
+    assert 'one rate within 0.0001' in back.source
+    # A real change of rate still splits the stream.
+    changed = pieces[:8] + [(samples, sequence, start, {'fs_hz': 48000.0})
+                            for samples, sequence, start, _ in pieces[8:]]
+    back = bags.read_vibration_bag(_write_chunks(tmp_path / 'changed', changed))
+    assert back.fs_hz == 48000.0 and 'split off by 1 rate change' in back.source
+
+
+def test_units_are_never_mixed(tmp_path):
+    signal = _recording(n=10_000).signal
+    pieces = _stream(signal[:4000]) + _stream(signal[4000:], first=4, units=1,
+                                              t0_ns=round(4000e9 / 25600.0))
+    back = bags.read_vibration_bag(_write_chunks(tmp_path / 'units', pieces))
+    np.testing.assert_array_equal(back.signal, signal[4000:])
+    assert back.channel == 'sensor0 (g)' and 'split off by 1 units change' in back.source
+
+
+def test_topic_errors_name_what_the_bag_holds(tmp_path):
+    store = bags.typestore()
+    writer = bags.open_writer(tmp_path / 'imu', 'sqlite3')
+    connection = bags.add_topic(writer, '/imu/data', 'sensor_msgs/msg/Imu')
+    imu = store.types['sensor_msgs/msg/Imu']
+    header = store.types['std_msgs/msg/Header']
+    stamp = store.types['builtin_interfaces/msg/Time']
+    vector = store.types['geometry_msgs/msg/Vector3']
+    quaternion = store.types['geometry_msgs/msg/Quaternion']
+    msg = imu(header=header(stamp=stamp(sec=0, nanosec=0), frame_id='imu'),
+              orientation=quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+              orientation_covariance=np.zeros(9), angular_velocity=vector(x=0.0, y=0.0, z=0.0),
+              angular_velocity_covariance=np.zeros(9),
+              linear_acceleration=vector(x=0.0, y=0.0, z=9.81),
+              linear_acceleration_covariance=np.zeros(9))
+    writer.write(connection, 1, store.serialize_cdr(msg, 'sensor_msgs/msg/Imu'))
+    writer.close()
+    with pytest.raises(InputFormatError, match=r'no std_msgs/msg/Float64MultiArray topic .*it '
+                                               r'holds: /imu/data \(sensor_msgs/msg/Imu, 1 '):
+        bags.read_vibration_bag(tmp_path / 'imu')
+    with pytest.raises(InputFormatError, match=r"topic = '/imu/data': a sensor_msgs/msg/Imu "
+                                               r'topic .*vibration topics: none; the bag holds'):
+        bags.read_vibration_bag(tmp_path / 'imu', topic='/imu/data')
+    with pytest.raises(InputFormatError, match=r"topic = '/nope': not a topic of"):
+        bags.read_vibration_bag(tmp_path / 'imu', topic='nope')
+    # A relative topic name is the absolute one.
+    signal = _recording(n=3000).signal
+    path = _write_chunks(tmp_path / 'line1', _stream(signal), topic='/line1/vibration')
+    back = bags.read_vibration_bag(path, topic='line1/vibration')
+    np.testing.assert_array_equal(back.signal, signal)
+    assert back.source == f'{path}:/line1/vibration'

@@ -220,3 +220,19 @@ def test_operating_point_exact_or_weighted():
 def test_split_samples_covers_everything():
     ranges = chunks.split_samples(10_000, 4096)
     assert ranges == [(0, 4096), (4096, 8192), (8192, 10_000)]
+
+
+def test_assembler_a_measured_rate_that_jitters_is_one_rate():
+    # A driver reporting its measured rate per chunk (51200 +- 0.01 Hz): one stream, the
+    # window fills; a real change of rate still restarts it.
+    rates = FS + np.random.default_rng(1).uniform(-0.01, 0.01, size=30)
+    assembler = ChunkAssembler(window_samples=2000, reorder_depth=0)
+    for sequence, fs in enumerate(rates):
+        assembler.push(make_chunk(sequence, fs=fs, start_ns=round(sequence * 100e9 / FS)))
+    assert assembler.counters.fs_changes == 0 and assembler.counters.time_gaps == 0
+    assert assembler.filled_samples == 2000 and assembler.fs_hz == rates[0]
+    assert chunks.same_rate(FS, FS * (1 + 0.9 * chunks.FS_TOLERANCE))
+    assert not chunks.same_rate(FS, 48000.0)
+    assembler.push(make_chunk(30, fs=48000.0, start_ns=round(30 * 100e9 / FS)))
+    assert assembler.counters.fs_changes == 1 and assembler.fs_hz == 48000.0
+    assert assembler.filled_samples == 100
