@@ -525,6 +525,20 @@ def test_help_prints_usage_and_does_not_start_the_node():
 
 
 @pytest.mark.ros
+def test_relay_of_a_bag_topic_with_two_sensors_takes_the_one_chosen(context, tmp_path):
+    from bearing_health.nodes.vibration_source import VibrationSource
+    from test_bags import _stream, _write_chunks
+    rng = np.random.default_rng(8)
+    zero, one = rng.normal(size=8000), rng.normal(size=8000)
+    pieces = [piece for pair in zip(_stream(zero, sensor_id=0), _stream(one, sensor_id=1))
+              for piece in pair]
+    path = _write_chunks(tmp_path / 'two', pieces)
+    with in_process(VibrationSource, context, mode='relay', input_path=str(path),
+                    bag_sensor_id=1) as node:
+        np.testing.assert_array_equal(node.recording.signal, one)
+
+
+@pytest.mark.ros
 def test_whole_numbers_and_numeric_preset_names_are_taken(context):
     # -p shaft_rpm:=1500 arrives as an integer and -p bearing:=6203 as one too: rclpy had
     # refused both (INTEGER for DOUBLE / STRING), at start-up and at runtime.

@@ -96,6 +96,9 @@ class VibrationSource(Node):
                                    1e7, read_only=True)
         self.bag_topic = declare(self, 'bag_topic', '', 'vibration topic of a bag (default: '
                                  'its only one)', read_only=True)
+        self.bag_sensor_id = declare(self, 'bag_sensor_id', -1, 'sensor of a bag topic that '
+                                     'carries several (-1 = its only one)', -1, 1 << 30,
+                                     read_only=True)
         self.loop = declare(self, 'loop', False, 'replay the recording forever')
         units = declare(self, 'units', 'm/s^2', 'unit of the relayed samples', read_only=True,
                         choices=tuple(chunks.UNITS.values()))
@@ -158,7 +161,8 @@ class VibrationSource(Node):
         path = Path(self.input_path)
         if path.is_dir() or path.suffix in ('.mcap', '.db3'):
             from bearing_health.bags import read_vibration_bag
-            recording = read_vibration_bag(path, self.bag_topic or None)
+            sensor_id = None if self.bag_sensor_id < 0 else self.bag_sensor_id
+            recording = read_vibration_bag(path, self.bag_topic or None, sensor_id)
         else:
             from bearing_health.sources import read_input
             recording = read_input(path, channel=self.channel or None,
