@@ -100,7 +100,7 @@ def read_diagnostics_bag(path, topic=None, quiet=True):
 
 
 def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
-                   **estimate_options):
+                   skipped=None, **estimate_options):
     """
     Estimate each recording (in the order given) and return one point per file.
 
@@ -110,13 +110,23 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
     ``index`` and ``label`` (the file name) instead of an absolute time. ``level`` follows
     the node's level rules under ``thresholds`` (a
     :class:`~bearing_health.diagnostics.DiagnosticThresholds`; default: its defaults).
+    ``skipped``: a list that collects ``(path, reason)`` of the files that cannot be read,
+    which then leave no point (default None: the first such file raises).
     """
+    from bearing_health.errors import BearingHealthError
     from bearing_health.estimator import estimate_recording
     from bearing_health.sources import read_input
     points = []
     with Progress(len(paths), 'estimating', quiet=quiet) as bar:
         for index, path in enumerate(paths):
-            recording = read_input(path, channel=channel, fs_hz=fs_hz)
+            try:
+                recording = read_input(path, channel=channel, fs_hz=fs_hz)
+            except BearingHealthError as error:
+                if skipped is None:
+                    raise
+                skipped.append((path, str(error)))
+                bar.update(1)
+                continue
             result = estimate_recording(recording, **estimate_options).to_dict()
             detected = bool(result.get('fault_detected'))
             rules = thresholds or diagnostics.DiagnosticThresholds()
@@ -136,12 +146,14 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
     return points
 
 
-def collect_points(paths, topic=None, quiet=True, thresholds=None, **estimate_options):
+def collect_points(paths, topic=None, quiet=True, thresholds=None, skipped=None,
+                   **estimate_options):
     """
     Return the trend points of ``paths``: diagnostics bags are read, other inputs estimated.
 
     A bag without any DiagnosticArray topic (e.g. vibration chunks) is estimated like a file.
     Mixing diagnostics bags with recordings is an error (their time axes differ).
+    ``skipped``: as for :func:`estimate_files`.
     """
     paths = [Path(p) for p in paths]
     for path in paths:
@@ -159,7 +171,8 @@ def collect_points(paths, topic=None, quiet=True, thresholds=None, **estimate_op
                                'either bags of /diagnostics or recordings, not both')
     if bag_points:
         return bag_points
-    return estimate_files(recordings, quiet=quiet, thresholds=thresholds, **estimate_options)
+    return estimate_files(recordings, quiet=quiet, thresholds=thresholds, skipped=skipped,
+                          **estimate_options)
 
 
 def check_thresholds(warn_size_mm, error_size_mm):

@@ -120,3 +120,20 @@ def test_mixing_bags_and_recordings_is_an_error(tmp_path):
     np.savez(other, signal=np.zeros(10))
     with pytest.raises(trend.InputFormatError, match='not both'):
         trend.collect_points([bag, other])
+
+
+def test_an_unreadable_file_among_recordings_is_skipped_and_said(tmp_path, capsys):
+    # One bad file had stopped the trend after the earlier files were estimated.
+    from bearing_health.sources import write_recording
+    from bearing_health.recording import Recording
+    good = tmp_path / 'a.npz'
+    signal = np.random.default_rng(2).normal(size=25600)
+    write_recording(Recording(signal, 25600.0, shaft_hz=30.0), good)
+    notes = tmp_path / 'notes.txt'
+    notes.write_text('pump 3, bearing changed in May\n')
+    out = tmp_path / 't.png'
+    assert main(['trend', str(good), str(notes), '--out', str(out), '--quiet']) == 0
+    captured = capsys.readouterr()
+    assert f'skipped {notes}' in captured.err and '1 points' in captured.out
+    assert main(['trend', str(notes), '--out', str(out), '--quiet']) == 2
+    assert 'no input could be read (1 skipped)' in capsys.readouterr().err

@@ -1,6 +1,7 @@
 """`bearing-health trend`: defect size over time from a diagnostics bag or a series of files."""
 
 from pathlib import Path
+import sys
 
 from bearing_health.cli_args import add_recording_arguments, estimate_arguments, number
 from bearing_health.errors import InputFormatError
@@ -38,9 +39,14 @@ def run(args):
         raise InputFormatError(f'{missing[0]}: no such file or bag')
     from bearing_health.diagnostics import DiagnosticThresholds
     thresholds = DiagnosticThresholds(args.warn_size_mm, args.error_size_mm)
+    skipped = []  # (a folder's unreadable file leaves no point, and is said)
     points = trend.collect_points(args.inputs, topic=args.topic, channel=args.channel,
                                   fs_hz=args.fs, quiet=args.quiet, thresholds=thresholds,
-                                  **estimate_arguments(args))
+                                  skipped=skipped, **estimate_arguments(args))
+    for path, reason in skipped:
+        print(f'bearing-health trend: skipped {path}: {reason}', file=sys.stderr)
+    if not points:
+        raise InputFormatError(f'no input could be read ({len(skipped)} skipped)')
     source = Path(args.inputs[0]).name if len(args.inputs) == 1 else f'{len(args.inputs)} inputs'
     data = trend.build_trend_data(points, args.warn_size_mm, args.error_size_mm, source=source)
     trend.render_trend_png(data, out)
