@@ -8,19 +8,20 @@ files carry no sample rate, so it is taken from ``fs_hz``, or from the CWRU nami
 the speed from an ``RPM`` variable or a leading ``1797_`` in the file name.
 """
 
-import csv
 import math
 import os
 from pathlib import Path
 import re
 
 from bearing_health.bearing import BearingGeometry
-from bearing_health.errors import InputFormatError, ParameterError
+from bearing_health.errors import BearingHealthError, InputFormatError, ParameterError
 from bearing_health.recording import load_npz_recording, one_channel, Recording
 import numpy as np
 
 CWRU_CHANNELS = ('DE', 'FE', 'BA')
 CSV_TIME_NAMES = ('t', 'time', 'time_s', 'seconds')
+# A name starting with a date (2024_03_15, 2024-03-15, 20240315) holds no rpm (CWRU: 1797_).
+DATE_NAME = re.compile(r'^(19|20)\d\d([-_.]?)(0[1-9]|1[0-2])\2([0-2]\d|3[01])(?!\d)')
 
 
 def _is_bag(path):
@@ -38,8 +39,18 @@ def _name_hints(path):
     elif re.search(r'(DE|FE|BA)48|48k', name, re.IGNORECASE):
         fs = 48000.0
     match = re.match(r'^(\d{3,4})_', name)
-    rpm = float(match.group(1)) if match else None
+    rpm = float(match.group(1)) if match and not DATE_NAME.match(name) else None
     return fs, rpm
+
+
+def _speed_from_name(recording, path):
+    """Take the shaft speed from a CWRU-style name (``1797_...``) when the file has none."""
+    _, rpm = _name_hints(path)
+    if recording.shaft_hz is None and rpm is not None:
+        recording.shaft_hz = rpm / 60.0
+        recording.source = (f'{recording.source or path} (no speed stored: {rpm:g} rpm '
+                            f'assumed from its name; give --rpm)')
+    return recording
 
 
 def read_input(path, channel=None, fs_hz=None):
@@ -105,10 +116,15 @@ def _assumed_fs(path):
     hint, _ = _name_hints(path)
     if hint is not None:
         return hint, 'its name'
+    names = []
     if path.suffix.lower() == '.npz':
         with np.load(path, allow_pickle=False) as archive:
-            if any(name in archive.files for name in CWRU_CHANNELS):
-                return 48000.0, 'its CWRU channel names (the drive-end default)'
+            names = archive.files
+    elif path.suffix.lower() == '.mat':
+        from scipy.io import whosmat
+        names = [name for name, _, _ in whosmat(path)]
+    if any(name in CWRU_CHANNELS or CWRU_KEY.match(name) for name in names):
+        return 48000.0, 'its CWRU channel names (the drive-end default)'
     return None, ''
 
 
@@ -123,35 +139,142 @@ def _rpm_value(value):
 
 
 def _read_npz(path, channel):
-    recording = load_npz_recording(path, channel=channel)
-    _, rpm = _name_hints(path)
-    if recording.shaft_hz is None and rpm is not None:
-        recording.shaft_hz = rpm / 60.0
+    import zipfile
+    import zlib
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return load_npz_recording(path, channel=channel)  # (it says what is wrong)
+    with archive:
+        try:
+            return _speed_from_name(_read_npz_archive(path, archive, channel), path)
+        except BearingHealthError:
+            raise
+        except (ValueError, TypeError, OSError, EOFError, zipfile.BadZipFile,
+                zlib.error) as error:  # (an object array, a corrupt member)
+            raise InputFormatError(f'{path}: unreadable .npz content ({error})') from None
+
+
+def _read_npz_archive(path, archive, channel):
+    """Read the channel of an open archive: CWRU keys and other rate names as .mat has them."""
+    names = archive.files
+    key = channel
+    if channel not in names if channel is not None else not any(
+            name in names for name in ('signal',) + CWRU_CHANNELS):
+        key = _channel_key(names, channel, path)  # (DE: X238_DE_time; fe: FE)
+        if key is None:
+            numeric = [name for name in names if archive[name].dtype.kind in 'fiu'
+                       and archive[name].size > 1]
+            raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
+                                   f'channels: {", ".join(numeric) or "none"}')
+    if any(name in names and archive[name].ndim > 0 for name in NPZ_SCALARS):
+        recording = _read_plain_npz(path, archive, key or 'signal')  # (save_npz writes 0-d)
+    else:
+        recording = load_npz_recording(path, channel=key)
+    if recording.fs_hz is None:
+        recording.fs_hz = _stored_rate(archive, path)
     return recording
 
 
+NPZ_SCALARS = ('fs_hz', 'shaft_hz', 'load_n', 'start_time_s')
+
+
+def _read_plain_npz(path, archive, key):
+    """Read a user's archive whose metadata are size-1 arrays (``fs_hz = [48000.]``)."""
+    import json
+    values = {}
+    for name in NPZ_SCALARS:
+        if name in archive.files:
+            flat = archive[name].reshape(-1)
+            try:
+                values[name] = float(flat[0]) if flat.size == 1 else math.nan
+            except (TypeError, ValueError):
+                values[name] = math.nan
+            if not math.isfinite(values[name]):
+                raise InputFormatError(f'{path}: {name} = {archive[name]!r}: must be one number')
+    bearing = None
+    if 'bearing_json' in archive.files:
+        try:
+            bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))
+        except ValueError as error:
+            raise InputFormatError(f'{path}: unreadable bearing_json ({error})') from None
+    return Recording(signal=one_channel(archive[key], f'{path.name}: {key}'),
+                     fs_hz=values.get('fs_hz'), shaft_hz=values.get('shaft_hz'),
+                     load_n=values.get('load_n'), bearing=bearing,
+                     start_time_s=values.get('start_time_s', 0.0), channel=key,
+                     source=str(path))
+
+
 def _read_wav(path, channel):
+    import io
+    import struct
     import warnings
     from scipy.io import wavfile
+    _check_wav_header(path)
+    notes = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always', wavfile.WavFileWarning)
-            rate, data = wavfile.read(path)
-    except (ValueError, OSError) as error:
+            try:
+                rate, data = wavfile.read(path)
+            except ValueError as error:
+                # A multi-channel file cut mid-frame: scipy cannot reshape the last part frame.
+                whole = _wav_whole_frames(path.read_bytes()) if 'reshape' in str(error) else None
+                if whole is None:
+                    raise
+                rate, data = wavfile.read(io.BytesIO(whole))
+                notes.append('cut inside its last frame: the whole frames kept')
+    except (ValueError, OSError, EOFError) as error:
         raise InputFormatError(f'{path}: not a readable WAV file ({error})') from None
-    source = str(path)
-    if caught:  # e.g. a file cut short: what was read is kept, and said
-        source += f' (WAV: {caught[0].message})'
+    except struct.error:
+        raise InputFormatError(f'{path}: WAV file cut inside its header (no whole fmt/data '
+                               f'chunk header): not readable') from None
+    except UnboundLocalError:  # (scipy: no fmt chunk within the RIFF size the header gives)
+        raise InputFormatError(f'{path}: WAV header holds no fmt chunk within its RIFF size '
+                               f'(a recording never finalised?): not readable') from None
+    notes += [f'WAV: {warning.message}' for warning in caught[:1]]  # e.g. cut short: said
     data = np.asarray(data)
     count = data.shape[1] if data.ndim == 2 else 1
     index = 0 if channel is None else _int_channel(channel, count, path)
     if data.ndim == 2:
         data = data[:, index]
-    if data.dtype.kind in 'iu':
+        if channel is None:
+            notes.append(f'channel {index} of {count} used; --channel chooses')
+    if data.dtype == np.uint8:  # 8-bit WAV is unsigned, 128 = zero
+        data = (data.astype(np.float64) - 128.0) / 128.0
+    elif data.dtype.kind in 'iu':
         info = np.iinfo(data.dtype)
         data = data.astype(np.float64) / max(abs(info.min), info.max)
     return Recording(signal=data.astype(np.float64), fs_hz=float(rate),
-                     channel=f'{index} of {count}' if count > 1 else 'wav', source=source)
+                     channel=f'{index} of {count}' if count > 1 else 'wav',
+                     source=_with_notes(path, notes))
+
+
+def _check_wav_header(path):
+    """Raise one clear line for a RIFF header scipy would fail on with a traceback."""
+    with open(path, 'rb') as handle:
+        head = handle.read(12)
+    if len(head) == 12 and head[:4] == b'RIFF' and head[8:12] == b'WAVE' and (
+            int.from_bytes(head[4:8], 'little') < 4):
+        raise InputFormatError(f'{path}: WAV header gives a RIFF size of '
+                               f'{int.from_bytes(head[4:8], "little")} bytes (a recording never '
+                               f'finalised?): not readable; rewrite its header')
+
+
+def _wav_whole_frames(raw):
+    """Return a RIFF WAV's bytes cut to whole frames of its data chunk, or None."""
+    offset, align = 12, None
+    while offset + 8 <= len(raw) and raw[:4] == b'RIFF':
+        name, size = raw[offset:offset + 4], int.from_bytes(raw[offset + 4:offset + 8], 'little')
+        if name == b'fmt ' and offset + 22 <= len(raw):
+            align = int.from_bytes(raw[offset + 20:offset + 22], 'little')
+        if name == b'data':
+            if not align:
+                return None
+            start = offset + 8
+            return raw[:start + (len(raw) - start) // align * align]
+        offset += 8 + size + size % 2
+    return None
 
 
 def _int_channel(channel, count, path):
@@ -166,66 +289,313 @@ def _int_channel(channel, count, path):
 
 
 def _read_csv(path, channel):
-    try:
-        with open(path, newline='') as handle:
-            sample = handle.read(4096)
-            handle.seek(0)
-            rows = list(csv.reader(handle))
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputFormatError(f'{path}: not a readable CSV file ({error})') from None
-    rows = [row for row in rows if row and not row[0].startswith('#')]
-    if not rows:
-        raise InputFormatError(f'{path}: empty CSV file')
-    header = None
-    try:
-        [float(v) for v in rows[0]]
-    except ValueError:
-        header = [name.strip() for name in rows[0]]
-        rows = rows[1:]
-    try:
-        table = np.array([[float(v) for v in row] for row in rows], dtype=np.float64)
-    except ValueError as error:
-        raise InputFormatError(f'{path}: non-numeric CSV content ({error})') from None
-    if table.ndim != 2 or table.shape[0] < 2:
-        raise InputFormatError(f'{path}: need at least two rows of samples')
-    meta = _csv_metadata(sample)
+    """Read one column of a delimited text file with numpy's C reader (see :func:`_csv_layout`)."""
+    import itertools
+    import warnings
+    layout = _csv_layout(path)
+    columns, kinds, notes = layout['columns'], layout['kinds'], layout['notes']
+    meta = _csv_metadata(layout['comments'])
     fs = meta.get('fs_hz')
-    columns = header or [str(i) for i in range(table.shape[1])]
-    time_col = next((i for i, name in enumerate(columns) if _is_time_name(name)), None)
-    if time_col is None:
-        time_col = next((i for i in range(table.shape[1]) if _is_time_axis(table[:, i])), None)
-    if time_col is not None:
-        t = table[:, time_col] * _time_unit_s(columns[time_col])
-        dt = np.diff(t)
-        if np.all(dt > 0):
-            fs = fs or 1.0 / float(np.median(dt))
-    data_cols = [i for i in range(table.shape[1]) if i != time_col]
-    if not data_cols:
-        raise InputFormatError(f'{path}: its one column ({columns[0]}) is a time axis (by its '
-                               f'name or its steady rise), not vibration samples')
+    numeric = [i for i, kind in enumerate(kinds) if kind == 'number']
+    time_col = next((i for i in numeric if _is_time_name(columns[i])), None)
+    if time_col is None and layout['header']:
+        time_col = next((i for i in numeric if _is_time_name(layout['units'][i])), None)
+    if time_col is None:  # a column rising by a steady step (a counter of 1s is an index)
+        time_col = next((i for i in numeric if _is_time_axis(layout['head'][i])
+                         and not _is_counter(layout['head'][i])), None)
+        if time_col is None:
+            for i in numeric:
+                if _is_counter(layout['head'][i]):
+                    kinds[i] = 'index'
+    for i, kind in enumerate(kinds):
+        if kind == 'index':
+            notes.append(f'column {columns[i] or "(unnamed)"} is a sample index, not a time axis')
+    data_cols = [i for i in numeric if i != time_col and kinds[i] == 'number']
+    time_note = '' if time_col is None else f' ({columns[time_col]}: time)'
     if channel is None:
+        if not data_cols:
+            if time_col is not None and len(columns) == 1:
+                raise InputFormatError(f'{path}: its one column ({columns[0]}) is a time axis '
+                                       f'(by its name or its steady rise), not vibration samples')
+            raise InputFormatError(f'{path}: no numeric sample column{time_note}; '
+                                   f'{_text_cells(layout)}')
         index = data_cols[0]
     elif str(channel) in columns and columns.index(str(channel)) in data_cols:
         index = columns.index(str(channel))
+    elif str(channel) in columns and kinds[columns.index(str(channel))] == 'text':
+        raise InputFormatError(f'channel = {channel!r}: column of {path.name} with non-numeric '
+                               f'cells ({_text_cells(layout, columns.index(str(channel)))}); '
+                               f'sample columns: {", ".join(columns[i] for i in data_cols)}')
     else:
         raise InputFormatError(f'channel = {channel!r}: not a sample column of {path.name}; '
                                f'available columns: {", ".join(columns[i] for i in data_cols)}'
-                               f'{"" if time_col is None else f" ({columns[time_col]}: time)"}')
-    return Recording(signal=table[:, index].copy(), fs_hz=fs, shaft_hz=meta.get('shaft_hz'),
-                     load_n=meta.get('load_n'), bearing=meta.get('bearing'),
-                     channel=columns[index], source=str(path))
+                               f'{time_note}')
+    dropped = [columns[i] or '(unnamed)' for i, kind in enumerate(kinds) if kind == 'text']
+    if dropped:
+        notes.append(f'non-numeric column{"s" * (len(dropped) > 1)} {", ".join(dropped)} '
+                     f'not read')
+    use = [index] + ([time_col] if time_col is not None and fs is None else [])
+    try:
+        with open(path, encoding=layout['encoding'], newline=None) as handle:
+            lines = itertools.islice(handle, layout['skip'], layout['stop'])
+            if layout['decimal_comma']:
+                lines = (line.replace(',', '.') for line in lines)
+            with warnings.catch_warnings():  # (no data rows: said below, in one line)
+                warnings.simplefilter('ignore', UserWarning)
+                table = np.loadtxt(lines, delimiter=layout['delimiter'], comments='#',
+                                   quotechar='"', usecols=use, ndmin=2, dtype=np.float64)
+    except (OSError, UnicodeDecodeError) as error:  # (before ValueError: it is one)
+        raise InputFormatError(f'{path}: not a readable CSV file ({error})') from None
+    except ValueError:
+        raise InputFormatError(_bad_line(path, layout, use)) from None
+    if table.shape[0] < 2:
+        raise InputFormatError(f'{path}: need at least two rows of samples')
+    if len(use) > 1:
+        unit_s = (_time_unit_s(columns[time_col]) or _time_unit_s(layout['units'][time_col])
+                  or 1.0)
+        fs, note = _rate_from_times(table[:, 1], unit_s)
+        notes += [note] if note else []
+    return Recording(signal=np.ascontiguousarray(table[:, 0]), fs_hz=fs,
+                     shaft_hz=meta.get('shaft_hz'), load_n=meta.get('load_n'),
+                     bearing=meta.get('bearing'), channel=columns[index],
+                     source=_with_notes(path, notes))
+
+
+CSV_HEAD_BYTES = 1 << 16
+CSV_INDEX_NAMES = ('', 'sample', 'samples', 'index', 'idx', 'sample_index', 'sample_no',
+                   'unnamed: 0')
+
+
+def _csv_layout(path):
+    """
+    Sniff a CSV file's layout from its first 64 kB and its last line.
+
+    Return a dict: ``encoding`` (UTF-8, its BOM stripped, or Latin-1), ``delimiter`` (``,``
+    ``;`` tab, or None for blanks), ``decimal_comma``, ``comments`` (the ``#`` lines),
+    ``header``, ``columns`` (names, numbered past the header's), ``units`` (a units row's, or
+    empty), ``kinds`` (``number``, ``text`` or ``index`` per column), ``head`` (the first
+    rows' values per column), ``skip`` / ``stop`` (the lines of data, for ``islice``), ``text``
+    (first non-numeric cell and line per column) and ``notes`` (what was assumed or dropped).
+    """
+    try:
+        with open(path, 'rb') as handle:
+            raw = handle.read(CSV_HEAD_BYTES)
+            handle.seek(0, os.SEEK_END)
+            size = handle.tell()
+            handle.seek(max(0, size - 4096))
+            tail = handle.read()
+    except OSError as error:
+        raise InputFormatError(f'{path}: not a readable CSV file ({error})') from None
+    encoding = 'utf-8-sig'
+    try:
+        text = raw.decode(encoding) if size <= len(raw) else raw[:-4].decode(encoding)
+    except UnicodeDecodeError:  # (a Windows export: Latin-1, e.g. "Time [\xb5s]")
+        encoding = 'latin-1'
+        text = raw.decode(encoding)
+    lines = re.split(r'\r\n|\r|\n', text)
+    whole = size <= len(raw)
+    if not whole:
+        lines = lines[:-1]  # (cut by the 64 kB read)
+    notes = []
+    comments = [line for line in lines if line.lstrip().startswith('#')]
+    body = [(number, line) for number, line in enumerate(lines)
+            if line.strip() and not line.lstrip().startswith('#')]
+    if not body:
+        raise InputFormatError(f'{path}: empty CSV file')
+    ends_cut = not tail.endswith((b'\n', b'\r'))
+    delimiter = _sniff_delimiter([line for _, line in body[:50]], ends_cut and whole)
+    rows = [(number, _split(line, delimiter)) for number, line in body[:400]]
+    header = None
+    if not all(_is_number(cell) for cell in rows[0][1]):
+        header = [name.strip().strip('"').strip() for name in rows[0][1]]
+        rows = rows[1:]
+    decimal_comma = False
+    if delimiter == ',' and header and len(header) == 1 and rows and all(
+            len(cells) == 2 and cells[1].strip().isdigit() for _, cells in rows):
+        decimal_comma = True  # (one column of "0,0133": not two columns)
+    elif delimiter != ',' and any(re.fullmatch(r'\s*[-+]?\d*,\d+([eE][-+]?\d+)?\s*', cell)
+                                  for _, cells in rows for cell in cells):
+        decimal_comma = True
+    if decimal_comma:
+        notes.append('decimal commas read as points')
+        rows = [(number, [cell.replace(',', '.') for cell in cells])
+                for number, cells in rows] if delimiter != ',' else [
+            (number, [','.join(cells).replace(',', '.')]) for number, cells in rows]
+    units = []
+    if header and rows and not any(_is_number(cell) for cell in rows[0][1]):
+        units = [cell.strip().strip('"').strip() for cell in rows[0][1]]
+        notes.append(f'units row {",".join(units)} under the header skipped')
+        rows = rows[1:]
+    skip = (rows[0][0] if rows else len(lines))
+    stop = None
+    width = len(header) if header else (len(rows[0][1]) if rows else 1)
+    if ends_cut:
+        last = re.split(rb'\r\n|\r|\n', tail)[-1].decode(encoding, 'replace')
+        cells = _split(last.replace(',', '.') if decimal_comma else last, delimiter)
+        if len(cells) < width or not all(_is_number(cell) for cell in cells[:width]):
+            stop = _count_newlines(path, b'\n' if b'\n' in raw else b'\r')
+            notes.append(f'cut last line {last.strip()[:40]!r} dropped')
+            if whole and rows and rows[-1][0] == len(lines) - 1:
+                rows = rows[:-1]
+    count = max([width] + [len(cells) for _, cells in rows])
+    columns = (header or []) + [str(i) for i in range(len(header or []), count)]
+    units += [''] * (count - len(units))
+    kinds, head, bad = [], [], {}
+    for i in range(count):
+        cells = [(number, cells[i] if i < len(cells) else '') for number, cells in rows]
+        wrong = next(((n, c) for n, c in cells if c.strip() and not _is_number(c)), None)
+        if wrong is not None:
+            bad[i] = wrong
+        name = columns[i].lower()
+        kinds.append('text' if wrong is not None else 'index' if header and (
+            name in CSV_INDEX_NAMES and (name or i == 0)) else 'number')
+        head.append(np.array([float(c) if _is_number(c) else math.nan for _, c in cells]))
+    return {'encoding': encoding, 'delimiter': delimiter, 'decimal_comma': decimal_comma,
+            'comments': '\n'.join(comments), 'header': header, 'columns': columns,
+            'units': units, 'kinds': kinds, 'head': head, 'skip': skip, 'stop': stop,
+            'text': bad, 'notes': notes}
+
+
+def _sniff_delimiter(lines, last_cut):
+    """Return the field separator the lines share (tab, ``;``, ``,``; None: blanks)."""
+    data = lines[1:-1] if last_cut else lines[1:]
+    data = data or lines[:1]
+    for candidate in ('\t', ';', ','):
+        counts = {line.count(candidate) for line in data}
+        if len(counts) == 1 and counts != {0}:
+            return candidate
+    counts = {len(line.split()) for line in data}
+    return None if len(counts) == 1 and counts != {1} else ','
+
+
+def _split(line, delimiter):
+    """Split one line into cells (quotes as CSV has them; None: at blanks)."""
+    import csv
+    if delimiter is None:
+        return line.split()
+    return next(csv.reader([line], delimiter=delimiter), [''])
+
+
+def _is_number(cell):
+    """Whether a cell reads as a float (``nan`` and ``1e-3`` do, ``''`` does not)."""
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _is_counter(values):
+    """Whether the first rows of a column count 0, 1, 2... (a sample index, not seconds)."""
+    values = values[np.isfinite(values)]
+    return values.size > 8 and bool(np.all(np.diff(values) == 1.0)) and values[0] in (0.0, 1.0)
+
+
+def _count_newlines(path, newline):
+    """Count the line ends of a file in 16 MB blocks (to stop before a cut last line)."""
+    count = 0
+    with open(path, 'rb') as handle:
+        for block in iter(lambda: handle.read(1 << 24), b''):
+            count += block.count(newline)
+    return count
+
+
+def _text_cells(layout, only=None):
+    """Say where the non-numeric cells are: ``'x' on line 3 of column b``."""
+    found = [(i, cell) for i, cell in layout['text'].items() if only in (None, i)]
+    return '; '.join(f'non-numeric cell {text!r} on line {number + 1} of column '
+                     f'{layout["columns"][i] or "(unnamed)"}'
+                     for i, (number, text) in found) or 'no numeric cells'
+
+
+def _bad_line(path, layout, use):
+    """Return one line naming the first row numpy could not read (empty or non-numeric cell)."""
+    names = ', '.join(layout['columns'][i] or '(unnamed)' for i in use)
+    with open(path, encoding=layout['encoding'], newline=None) as handle:
+        for number, line in enumerate(handle):
+            if number < layout['skip'] or not line.strip() or line.lstrip().startswith('#'):
+                continue
+            if layout['decimal_comma']:
+                line = line.replace(',', '.')
+            cells = _split(line.rstrip('\n'), layout['delimiter'])
+            if layout['decimal_comma'] and layout['delimiter'] == ',':
+                cells = ['.'.join(cells)]
+            for i in use:
+                cell = cells[i].strip() if i < len(cells) else None
+                if cell is None or not _is_number(cell):
+                    what = ('missing cell' if cell is None else 'empty cell' if not cell else
+                            f'non-numeric cell {cell!r}')
+                    return (f'{path}: line {number + 1}: {what} in column '
+                            f'{layout["columns"][i] or "(unnamed)"}; columns read ({names}) '
+                            f'must hold numbers in every row')
+    return f'{path}: non-numeric CSV content in columns {names}'
+
+
+TIME_UNITS_S = {'s': 1.0, 'sec': 1.0, 'secs': 1.0, 'second': 1.0, 'seconds': 1.0,
+                'ms': 1e-3, 'msec': 1e-3, 'millisecond': 1e-3, 'milliseconds': 1e-3,
+                'us': 1e-6, 'usec': 1e-6, '\u00b5s': 1e-6, '\u03bcs': 1e-6,
+                'microsecond': 1e-6, 'microseconds': 1e-6,
+                'ns': 1e-9, 'nsec': 1e-9, 'nanosecond': 1e-9, 'nanoseconds': 1e-9}
 
 
 def _is_time_name(name):
-    """Whether a CSV header names a time column (``t``, ``Time (s)``, ``timestamp``...)."""
+    """Whether a CSV header names a time column (``t``, ``Time (s)``, ``time_msec``...)."""
     base = re.sub(r'[\(\[].*$', '', name).strip().lower()
-    return base in CSV_TIME_NAMES or base.startswith(('time', 'timestamp'))
+    words = re.split(r'[^a-z0-9\u00b5\u03bc]+', name.lower())
+    return (base in CSV_TIME_NAMES or base.startswith(('time', 'timestamp', 'zeit'))
+            or any(word in TIME_UNITS_S and word != 's' for word in words))
 
 
 def _time_unit_s(name):
-    """Seconds per unit of a time column from its name (``time_ms``, ``t [us]``; else s)."""
-    match = re.search(r'(?:^|[_\s\(\[])(ms|us|\u00b5s|ns)(?:$|[\s\)\]])', name.lower())
-    return {'ms': 1e-3, 'us': 1e-6, '\u00b5s': 1e-6, 'ns': 1e-9}[match.group(1)] if match else 1.0
+    """Seconds per unit of a time column from its name or unit (``time_ms``, ``t [us]``)."""
+    words = re.split(r'[^a-z0-9\u00b5\u03bc]+', name.lower())
+    units = [TIME_UNITS_S[word] for word in words[1:] + words[:1] if word in TIME_UNITS_S]
+    return units[0] if units else None
+
+
+def _with_notes(path, notes):
+    """Return the source text: the path and, in brackets, what the reader assumed or dropped."""
+    return f'{path} ({"; ".join(notes)})' if notes else str(path)
+
+
+def _stamp_quantum(values):
+    """Return the step the printed stamps were rounded to (10^-d, d decimals), or None."""
+    for decimals in range(16):
+        scaled = values * 10.0 ** decimals
+        slack = 1e-3 + 4.0 * np.spacing(np.abs(scaled))  # (float parsing of the text)
+        if np.all(np.abs(scaled - np.round(scaled)) <= slack):
+            return 10.0 ** -decimals
+    return None
+
+
+def _rate_from_times(values, unit_s):
+    """
+    Return ``(fs_hz, note)`` from a rising time column, or ``(None, '')`` when it does not rise.
+
+    The rate is the span's, (N - 1) / (t_last - t_first): stamps rounded when printed (%.6f s
+    at 51.2 kHz steps by 19 or 20 us) would bias 1 / median(step) by up to the rounding. The
+    note says when the stamps scatter more than their rounding explains (jitter, holes).
+    """
+    values = np.asarray(values, dtype=np.float64)
+    block = 1 << 16  # (in blocks: no N-long temporaries beside a big column)
+    if values.size < 2 or not all(np.all(np.diff(values[start:start + block + 1]) > 0)
+                                  for start in range(0, values.size - 1, block)):
+        return None, ''
+    span = float(values[-1] - values[0])
+    step = span / (values.size - 1)
+    ends = np.concatenate([values[:4096], values[-4096:]])
+    quantum = max(_stamp_quantum(values[:4096]) or 0.0, _stamp_quantum(values[-4096:]) or 0.0,
+                  4.0 * float(np.max(np.spacing(np.abs(ends)))))
+    scatter = 0.0
+    for start in range(0, values.size, block):
+        part = values[start:start + block]
+        line = values[0] + np.arange(start, start + part.size) * step
+        scatter = max(scatter, float(np.max(np.abs(part - line))))
+    note = ''
+    if scatter > quantum * 1.001:
+        note = (f'time stamps scatter up to {scatter / step:.3g} samples from uniform steps, '
+                f'more than their {quantum * unit_s:.3g} s rounding: rate from the span')
+    return 1.0 / (step * unit_s), note
 
 
 def _is_time_axis(values):
@@ -252,29 +622,79 @@ def _csv_metadata(text):
 def _read_mat(path, channel):
     from scipy.io import loadmat
     from scipy.io.matlab import MatReadError
+    with open(path, 'rb') as handle:
+        head = handle.read(520)
+    if head.startswith(b'MATLAB 7.3') or head[512:516] == b'\x89HDF':
+        raise InputFormatError(f'{path}: a MATLAB v7.3 (HDF5) file, not readable here; save it '
+                               f"in MATLAB with save(name, ..., '-v7')")
     try:
         data = loadmat(path)
     except (ValueError, OSError, NotImplementedError, MatReadError) as error:
         raise InputFormatError(f'{path}: not a readable MATLAB file ({error})') from None
     names = [k for k in data if not k.startswith('__')]
-    wanted = (channel or 'DE').upper()
-    key = next((k for k in names if k.upper().endswith(f'_{wanted}_TIME')), None)
-    if key is None and channel is not None and channel in names:
-        key = channel
+    key = _channel_key(names, channel, path)
     if key is None:
         series = [k for k in names if np.asarray(data[k]).size > 1]
         raise InputFormatError(f'channel = {channel or "DE"!r}: not in {path.name}; available: '
                                f'{", ".join(series) or "none"}')
-    rpm_key = next((k for k in names if k.upper().endswith('RPM')), None)
-    shaft_hz = None
-    rpm = _rpm_value(data[rpm_key]) if rpm_key is not None else None  # (unreadable: as absent)
-    if rpm is not None:
-        shaft_hz = rpm / 60.0
-    fs_hint, rpm = _name_hints(path)
-    if shaft_hz is None and rpm is not None:
-        shaft_hz = rpm / 60.0
-    return Recording(signal=one_channel(data[key], f'{path.name}: {key}'),
-                     fs_hz=fs_hint, shaft_hz=shaft_hz, channel=key, source=str(path))
+    notes = []
+    records = sorted({match.group(1) for match in map(CWRU_KEY.match, names) if match})
+    record = CWRU_KEY.match(key).group(1) if CWRU_KEY.match(key) else None
+    if len(records) > 1:
+        notes.append(f'records {", ".join(records)} in the file: {record} used; --channel '
+                     f'{records[-1 if record == records[0] else 0]}_DE_time chooses')
+    # The speed of the chosen record (X098RPM for X098_DE_time): another record's is not it.
+    rpm_keys = [k for k in names if k.upper().endswith('RPM')]
+    if record is not None and len(records) > 1:
+        rpm_keys = [k for k in rpm_keys if k.upper() == f'{record.upper()}RPM']
+    rpm = _rpm_value(data[rpm_keys[0]]) if rpm_keys else None  # (unreadable: as absent)
+    fs_hint, _ = _name_hints(path)
+    recording = Recording(signal=one_channel(data[key], f'{path.name}: {key}'),
+                          fs_hz=_stored_rate(data, path) or fs_hint,
+                          shaft_hz=None if rpm is None else rpm / 60.0, channel=key,
+                          source=_with_notes(path, notes))
+    return _speed_from_name(recording, path)
+
+
+# CWRU variable names: X097_DE_time, X238_FE_time... (record, then channel).
+CWRU_KEY = re.compile(r'^(X?\d+)_(DE|FE|BA)_time$', re.IGNORECASE)
+FS_NAMES = ('fs_hz', 'fs', 'sample_rate', 'sample_rate_hz', 'sampling_rate',
+            'sampling_rate_hz', 'samplerate')
+
+
+def _channel_key(names, channel, path):
+    """
+    Return the stored name that holds ``channel``, or None.
+
+    The name itself, case-insensitively, or CWRU's ``X238_DE_time`` for ``DE``; without a
+    channel, the drive end. Of several records (``X098_*``, ``X099_*``) the one whose number
+    the file name holds is taken first (CWRU's ``99.mat`` also holds ``X098_*``).
+    """
+    wanted = str(channel if channel is not None else 'DE').upper()
+    exact = [k for k in names if k.upper() == wanted]
+    if exact:
+        return exact[0]
+    keys = [k for k in names if CWRU_KEY.match(k) and CWRU_KEY.match(k).group(2).upper() == wanted]
+    digits = re.findall(r'\d+', path.stem)
+    own = [k for k in keys if digits and int(CWRU_KEY.match(k).group(1).lstrip('Xx')) ==
+           int(digits[0])]
+    return (own or keys or [None])[0]
+
+
+def _stored_rate(data, path):
+    """Return a rate stored as `fs_hz`, `fs`, `Fs`, `sample_rate`... (size 1), or None."""
+    for key in data:
+        if str(key).lower() in FS_NAMES:
+            values = np.asarray(data[key]).reshape(-1)
+            try:
+                rate = float(values[0]) if values.size == 1 else math.nan
+            except (TypeError, ValueError):
+                rate = math.nan
+            if not (rate > 0 and math.isfinite(rate)):
+                raise InputFormatError(f'{path}: {key} = {data[key]!r}: the sample rate must be '
+                                       f'one positive number')
+            return rate
+    return None
 
 
 RECORDING_SUFFIXES = ('.npz', '.wav', '.csv')
