@@ -163,3 +163,8 @@ def load_npz_recording(path, channel=None):
                 zlib.error) as error:
             # Object arrays (pickle refused), a non-numeric fs_hz, bad JSON, a corrupt member.
             raise InputFormatError(f'{path}: unreadable .npz content ({error})') from None
+
+
+def source_with_notes(path, notes):
+    """Return the source text: the path and, in brackets, what the reader assumed or dropped."""
+    return f'{path} ({"; ".join(notes)})' if notes else str(path)
