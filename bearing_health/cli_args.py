@@ -86,6 +86,8 @@ def add_recording_arguments(parser):
                         default=None, help='sample rate, hertz (overrides the file)')
     parser.add_argument('--channel', default=None,
                         help='channel: DE/FE/BA (CWRU), CSV column, WAV index or bag topic')
+    parser.add_argument('--sensor-id', type=number(0, 1 << 30, integer=True), default=None,
+                        help='the sensor of a bag topic that carries several')
     parser.add_argument('--depth-mm', type=number(0, 50, low_inclusive=False), default=None,
                         help='known spall depth, mm (caps the element drop)')
 

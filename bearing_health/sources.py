@@ -54,7 +54,7 @@ def _speed_from_name(recording, path):
     return recording
 
 
-def read_input(path, channel=None, fs_hz=None):
+def read_input(path, channel=None, fs_hz=None, sensor_id=None):
     """
     Read one vibration channel from a file or bag; return a :class:`Recording`.
 
@@ -70,6 +70,8 @@ def read_input(path, channel=None, fs_hz=None):
         index for multi-channel WAV, a topic for bags).
     fs_hz : float, optional
         Sample rate, hertz; overrides the file's.
+    sensor_id : int, optional
+        The sensor of a bag topic that carries several (:func:`bags.read_vibration_bag`).
 
     Raises
     ------
@@ -84,7 +86,7 @@ def read_input(path, channel=None, fs_hz=None):
         raise ParameterError('fs_hz', fs_hz, 'must be a positive number')
     if _is_bag(path):
         from bearing_health import bags
-        recording = bags.read_vibration_bag(path, topic=channel)
+        recording = bags.read_vibration_bag(path, topic=channel, sensor_id=sensor_id)
     elif path.is_dir():
         raise InputFormatError(f'{path}: a folder but not a rosbag2 bag (no metadata.yaml, '
                                f'.mcap or .db3 inside)')

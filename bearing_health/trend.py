@@ -100,13 +100,13 @@ def read_diagnostics_bag(path, topic=None, quiet=True):
 
 
 def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
-                   skipped=None, **estimate_options):
+                   skipped=None, sensor_id=None, **estimate_options):
     """
     Estimate each recording (in the order given) and return one point per file.
 
-    ``channel`` and ``fs_hz`` (hertz) go to ``sources.read_input``, ``estimate_options``
-    (``bearing``, ``shaft_hz``, ``load_n``, ``depth_mm``...) to ``estimate_recording``. The
-    points are those of :func:`read_diagnostics_bag`, with
+    ``channel``, ``fs_hz`` (hertz) and ``sensor_id`` go to ``sources.read_input``,
+    ``estimate_options`` (``bearing``, ``shaft_hz``, ``load_n``, ``depth_mm``...) to
+    ``estimate_recording``. The points are those of :func:`read_diagnostics_bag`, with
     ``index`` and ``label`` (the file name) instead of an absolute time. ``level`` follows
     the node's level rules under ``thresholds`` (a
     :class:`~bearing_health.diagnostics.DiagnosticThresholds`; default: its defaults).
@@ -120,7 +120,7 @@ def estimate_files(paths, channel=None, fs_hz=None, quiet=True, thresholds=None,
     with Progress(len(paths), 'estimating', quiet=quiet) as bar:
         for index, path in enumerate(paths):
             try:
-                recording = read_input(path, channel=channel, fs_hz=fs_hz)
+                recording = read_input(path, channel=channel, fs_hz=fs_hz, sensor_id=sensor_id)
             except BearingHealthError as error:
                 if skipped is None:
                     raise

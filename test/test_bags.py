@@ -265,3 +265,15 @@ def test_topic_errors_name_what_the_bag_holds(tmp_path):
     back = bags.read_vibration_bag(path, topic='line1/vibration')
     np.testing.assert_array_equal(back.signal, signal)
     assert back.source == f'{path}:/line1/vibration'
+
+
+def test_the_cli_chooses_the_sensor_of_a_topic_that_carries_two(tmp_path, capsys):
+    from bearing_health.cli import main
+    zero, one = _recording(n=8000).signal, _recording(n=8000, seed=4).signal
+    pieces = [piece for pair in zip(_stream(zero, sensor_id=0), _stream(one, sensor_id=1))
+              for piece in pair]
+    path = _write_chunks(tmp_path / 'two', pieces)
+    assert main(['estimate', str(path), '--json']) == 2
+    assert 'choose one with sensor_id' in capsys.readouterr().err
+    assert main(['estimate', str(path), '--sensor-id', '1', '--json']) == 0
+    assert 'sensor1' in capsys.readouterr().out

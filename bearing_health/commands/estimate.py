@@ -21,7 +21,8 @@ def add_arguments(parser):
 
 def run(args):
     """Read the input, estimate, print."""
-    recording = sources.read_input(args.input, channel=args.channel, fs_hz=args.fs)
+    recording = sources.read_input(args.input, channel=args.channel, fs_hz=args.fs,
+                                   sensor_id=args.sensor_id)
     result = estimate_recording(recording, **estimate_arguments(args))
     data = result.to_dict()
     read = {'channel': recording.channel, 'source': recording.source,

@@ -29,7 +29,8 @@ def run(args):
     out = report.check_output_path(args.out)
     options = estimate_arguments(args)
     with Progress(4, 'report', quiet=args.quiet) as bar:
-        recording = read_input(args.input, channel=args.channel, fs_hz=args.fs)
+        recording = read_input(args.input, channel=args.channel, fs_hz=args.fs,
+                               sensor_id=args.sensor_id)
         bar.update(1)
         estimate = estimate_recording(recording, **options)
         bar.update(1)

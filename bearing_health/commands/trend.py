@@ -42,7 +42,8 @@ def run(args):
     skipped = []  # (a folder's unreadable file leaves no point, and is said)
     points = trend.collect_points(args.inputs, topic=args.topic, channel=args.channel,
                                   fs_hz=args.fs, quiet=args.quiet, thresholds=thresholds,
-                                  skipped=skipped, **estimate_arguments(args))
+                                  skipped=skipped, sensor_id=args.sensor_id,
+                                  **estimate_arguments(args))
     for path, reason in skipped:
         print(f'bearing-health trend: skipped {path}: {reason}', file=sys.stderr)
     if not points:
