@@ -376,7 +376,8 @@ def check_output_path(path):
     """
     Raise unless :func:`write_recording` can write ``path``; return it as a ``Path``.
 
-    The folder that will hold the file must exist; a bag (any other suffix) must not exist yet.
+    The folder that will hold the file must exist; a bag (a name without a file suffix) must
+    not exist yet.
     Call it before long work (a simulation) so that a bad ``--out`` fails at once.
     """
     path = Path(path)
@@ -384,7 +385,13 @@ def check_output_path(path):
         raise InputFormatError(f'--out {path}: folder {path.parent} does not exist')
     if not os.access(path.parent, os.W_OK):
         raise InputFormatError(f'--out {path}: folder {path.parent} is not writable')
-    if path.suffix.lower() not in RECORDING_SUFFIXES and path.exists():
+    suffix = path.suffix.lower()
+    if suffix not in RECORDING_SUFFIXES and re.fullmatch(r'\.[a-z]{1,5}', suffix):
+        # (a file's suffix such as .txt or .mat would have named a bag folder y.txt)
+        raise ParameterError('out', str(path), f'{suffix} is no output format: use '
+                             f'{", ".join(RECORDING_SUFFIXES)}, or a name without a suffix '
+                             'for a bag folder')
+    if suffix not in RECORDING_SUFFIXES and path.exists():
         raise ParameterError('out', str(path), 'must not exist yet (rosbag2 creates the folder)')
     if path.suffix.lower() in RECORDING_SUFFIXES and path.is_dir():
         raise InputFormatError(f'--out {path}: is a folder, not a file')

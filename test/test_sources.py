@@ -121,6 +121,10 @@ def test_write_to_a_missing_folder_is_a_format_error(tmp_path):
     with pytest.raises(InputFormatError, match='folder'):
         sources.write_recording(rec, tmp_path / 'd.npz')
     assert sources.check_output_path(tmp_path / 'ok.npz') == tmp_path / 'ok.npz'
+    # A file suffix that is no output format had named a bag folder 'y.txt'.
+    with pytest.raises(ParameterError, match=r'\.txt is no output format'):
+        sources.check_output_path(tmp_path / 'y.txt')
+    assert sources.check_output_path(tmp_path / 'run_1.5mm') == tmp_path / 'run_1.5mm'
 
 
 def test_multi_channel_array_is_refused_not_interleaved(tmp_path):
