@@ -80,13 +80,19 @@ def test_plot_with_json_keeps_stdout_pure_json(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('args, field', [
-    (['--load-n', '-1'], '--load-n'),
-    (['--load-n', '0', '--clearance-um', '10'], 'radial_clearance_m'),
-    (['--load-n', '1000', '--defect-length-mm', '-3'], 'length_mm = -3'),
+    (['--load-n', '-1'], '--load-n: -1 must be > 0'),
+    (['--load-n', '0'], '--load-n: 0 must be > 0'),  # (the range said >= 0, then 0 failed)
+    (['--load-n', '1000', '--clearance-um', '-10'], '--clearance-um'),
+    (['--load-n', '1000', '--defect-length-mm', '-3'], '--defect-length-mm: -3 must be > 0'),
     (['--load-n', '1000', '--defect-length-mm', '3', '--defect-depth-mm', '-0.3'],
-     'depth_mm = -0.3'),
+     '--defect-depth-mm'),
     (['--load-n', '1000', '--defect-length-mm', '80'], 'length_m'),
-    (['--load-n', '1000', '--defect-depth-mm', '0.3'], 'defect_length_mm'),
+    (['--load-n', '1000', '--defect-depth-mm', '0.3'], '--defect-length-mm'),
+    # (a depth of 0, or an edge, without a length had been silently ignored)
+    (['--load-n', '1000', '--defect-depth-mm', '0'], '--defect-depth-mm'),
+    (['--load-n', '1000', '--exit-edge-deg', '45'], 'required when --exit-edge-deg'),
+    (['--load-n', '1000', '--defect-length-mm', '3', '--entry-edge-deg', '0'],
+     '--entry-edge-deg: 0 must be >= 5'),
     (['--load-n', '1000', '--cage-steps', '0'], '--cage-steps'),
 ])
 def test_bad_input_is_one_line_naming_the_field(args, field, capsys):

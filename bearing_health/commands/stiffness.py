@@ -20,24 +20,26 @@ DEFAULT_DEPTH_MM = 0.3
 def add_arguments(parser):
     """Declare the options."""
     add_bearing_arguments(parser)
-    parser.add_argument('--load-n', type=number(0, 1e8), required=True,
+    parser.add_argument('--load-n', type=number(0, 1e8, low_inclusive=False), required=True,
                         help='radial load on the inner ring (downward), newtons')
     group = parser.add_argument_group('outer-race defect (none unless --defect-length-mm)')
-    group.add_argument('--defect-length-mm', type=number(), default=None,
+    group.add_argument('--defect-length-mm', type=number(0, 1000, low_inclusive=False),
+                       default=None,
                        help='arc length of the spall along the raceway, mm')
-    group.add_argument('--defect-depth-mm', type=number(), default=None,
+    group.add_argument('--defect-depth-mm', type=number(0, 50, low_inclusive=False),
+                       default=None,
                        help=f'depth of the spall, mm (default {DEFAULT_DEPTH_MM} when a length '
                             'is given)')
     group.add_argument('--defect-angle-deg', type=number(-180, 180), default=0.0,
                        help='centre of the spall from the load-zone centre, degrees (+ in the '
                             'direction of cage rotation)')
-    group.add_argument('--roughness-um', type=number(), default=0.0,
+    group.add_argument('--roughness-um', type=number(0), default=0.0,
                        help='RMS roughness of the spall floor, micrometres')
     group.add_argument('--roughness-seed', type=number(0, 2 ** 31, integer=True), default=0,
                        help='seed of the roughness field')
-    group.add_argument('--entry-edge-deg', type=number(), default=90.0,
+    group.add_argument('--entry-edge-deg', type=number(5, 90), default=90.0,
                        help='slope of the entry wall from the raceway, degrees (90 = sharp)')
-    group.add_argument('--exit-edge-deg', type=number(), default=90.0,
+    group.add_argument('--exit-edge-deg', type=number(5, 90), default=90.0,
                        help='slope of the exit wall from the raceway, degrees (90 = sharp)')
     parser.add_argument('--cage-steps', type=number(1, 100000, integer=True), default=360,
                         help='cage angles evenly over one revolution')
@@ -49,10 +51,13 @@ def add_arguments(parser):
 def defect_from_args(args):
     """Return the OuterRaceDefect the options describe, or None (BearingHealthError if bad)."""
     if args.defect_length_mm is None:
-        given = [name for name in ('defect_depth_mm', 'roughness_um')
-                 if getattr(args, name) not in (None, 0.0)]
+        # (a defect's other options without its length would be silently ignored)
+        defaults = {'defect_depth_mm': None, 'roughness_um': 0.0, 'defect_angle_deg': 0.0,
+                    'entry_edge_deg': 90.0, 'exit_edge_deg': 90.0, 'roughness_seed': 0}
+        given = ['--' + name.replace('_', '-') for name, default in defaults.items()
+                 if getattr(args, name) != default]
         if given:
-            raise ParameterError('defect_length_mm', None,
+            raise ParameterError('--defect-length-mm', None,
                                  f'required when {", ".join(given)} is given')
         return None
     depth = DEFAULT_DEPTH_MM if args.defect_depth_mm is None else args.defect_depth_mm
