@@ -136,10 +136,8 @@ def load_npz_recording(path, channel=None):
                 channel = 'signal' if 'signal' in names else next(
                     (name for name in ('DE', 'FE', 'BA') if name in names), None)
             if channel is None or channel not in names:
-                numeric = [name for name in names if archive[name].dtype.kind == 'f'
-                           and archive[name].size > 1]
                 raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
-                                       f'channels: {", ".join(numeric) or "none"}')
+                                       f'channels: {", ".join(signal_arrays(archive)) or "none"}')
             signal = one_channel(archive[channel], f'{path.name}: {channel}')
             bearing = defect = None
             if 'bearing_json' in names:
@@ -168,3 +166,10 @@ def load_npz_recording(path, channel=None):
 def source_with_notes(path, notes):
     """Return the source text: the path and, in brackets, what the reader assumed or dropped."""
     return f'{path} ({"; ".join(notes)})' if notes else str(path)
+
+
+def signal_arrays(archive):
+    """Return the names of an .npz archive's arrays that can be a channel (numeric, not 1 long)."""
+    # (the simulator's truth_* arrays are its ground truth, no vibration)
+    return [name for name in archive.files if archive[name].dtype.kind in 'fiu'
+            and archive[name].size > 1 and not name.startswith('truth_')]

@@ -17,7 +17,7 @@ from bearing_health.bearing import BearingGeometry
 from bearing_health.csv_input import read_csv
 from bearing_health.errors import BearingHealthError, InputFormatError, ParameterError
 from bearing_health.recording import (load_npz_recording, one_channel, Recording,
-                                      source_with_notes)
+                                      signal_arrays, source_with_notes)
 import numpy as np
 
 CWRU_CHANNELS = ('DE', 'FE', 'BA')
@@ -166,10 +166,8 @@ def _read_npz_archive(path, archive, channel):
             name in names for name in ('signal',) + CWRU_CHANNELS):
         key = _channel_key(names, channel, path)  # (DE: X238_DE_time; fe: FE)
         if key is None:
-            numeric = [name for name in names if archive[name].dtype.kind in 'fiu'
-                       and archive[name].size > 1]
             raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
-                                   f'channels: {", ".join(numeric) or "none"}')
+                                   f'channels: {", ".join(signal_arrays(archive)) or "none"}')
     if any(name in names and archive[name].ndim > 0 for name in NPZ_SCALARS):
         recording = _read_plain_npz(path, archive, key or 'signal')  # (save_npz writes 0-d)
     else:

@@ -379,3 +379,13 @@ def test_mat_v73_is_one_clear_error(tmp_path):
                      + b'\x89HDF\r\n\x1a\n' + bytes(100))
     with pytest.raises(InputFormatError, match=r"v73.mat: a MATLAB v7.3 .*'-v7'"):
         sources.read_input(path, fs_hz=1e3)
+
+
+def test_the_simulators_truth_arrays_are_not_offered_as_channels(tmp_path):
+    from bearing_health.dynamics import simulate, SimulationParams
+    from bearing_health.defect import OuterRaceDefect
+    path = tmp_path / 'sim.npz'
+    sources.write_recording(simulate(SimulationParams(defect=OuterRaceDefect.from_mm(2.0, 0.3)),
+                                     0.05), path)
+    with pytest.raises(InputFormatError, match=r'available channels: signal$'):
+        sources.read_input(path, channel='XX')
