@@ -34,10 +34,9 @@ def read_csv(path, channel):
     if time_col is None:  # a column rising by a steady step (a counter of 1s is an index)
         time_col = next((i for i in numeric if _is_time_axis(layout['head'][i])
                          and not _is_counter(layout['head'][i])), None)
-        if time_col is None:
-            for i in numeric:
-                if _is_counter(layout['head'][i]):
-                    kinds[i] = 'index'
+    for i in numeric:  # (a sample counter is no vibration either, beside a time column too)
+        if i != time_col and _is_counter(layout['head'][i]):
+            kinds[i] = 'index'
     for i, kind in enumerate(kinds):
         if kind == 'index':
             notes.append(f'column {columns[i] or "(unnamed)"} is a sample index, not a time axis')
@@ -141,8 +140,7 @@ def _csv_layout(path):
         header = [name.strip().strip('"').strip() for name in rows[0][1]]
         rows = rows[1:]
     decimal_comma = False
-    if delimiter == ',' and header and len(header) == 1 and rows and all(
-            len(cells) == 2 and cells[1].strip().isdigit() for _, cells in rows):
+    if delimiter == ',' and _one_column_of_decimal_commas(header, rows):
         decimal_comma = True  # (one column of "0,0133": not two columns)
     elif delimiter != ',' and any(re.fullmatch(r'\s*[-+]?\d*,\d+([eE][-+]?\d+)?\s*', cell)
                                   for _, cells in rows for cell in cells):
@@ -185,6 +183,29 @@ def _csv_layout(path):
             'comments': '\n'.join(comments), 'header': header, 'columns': columns,
             'units': units, 'kinds': kinds, 'head': head, 'skip': skip, 'stop': stop,
             'text': bad, 'notes': notes}
+
+
+def _one_column_of_decimal_commas(header, rows):
+    """
+    Whether comma-split ``rows`` are one column of decimal-comma numbers ("0,0133").
+
+    Every row is a whole number or splits once into a whole number and digits (a value such as
+    "0" or "1,5e-3" among them). Under a header of one name that is enough; without a header
+    the whole parts must be small and the fractions mostly three digits or more, which two
+    columns of counts rarely are.
+    """
+    if not rows or (header and len(header) != 1):
+        return False
+    whole, fractions = re.compile(r'\s*[-+]?\d+\s*'), re.compile(r'\s*\d+([eE][-+]?\d+)?\s*')
+    split = [cells for _, cells in rows if len(cells) == 2]
+    if not split or any(len(cells) > 2 or not whole.fullmatch(cells[0])
+                        or (len(cells) == 2 and not fractions.fullmatch(cells[1]))
+                        for _, cells in rows):
+        return False
+    if header:
+        return True
+    return (all(abs(int(cells[0])) < 1000 for cells in split)
+            and sum(len(cells[1].strip()) >= 3 for cells in split) >= 0.8 * len(split))
 
 
 def _sniff_delimiter(lines, last_cut):
@@ -273,8 +294,11 @@ def _is_time_name(name):
     """Whether a CSV header names a time column (``t``, ``Time (s)``, ``time_msec``...)."""
     base = re.sub(r'[\(\[].*$', '', name).strip().lower()
     words = re.split(r'[^a-z0-9\u00b5\u03bc]+', name.lower())
+    # (a unit names time alone ("ms") or after a time word ("t_us", "elapsed_sec"); inside
+    # another name ("sensor_second") it does not)
     return (base in CSV_TIME_NAMES or base.startswith(('time', 'timestamp', 'zeit'))
-            or any(word in TIME_UNITS_S and word != 's' for word in words))
+            or (base in TIME_UNITS_S and base != 's')
+            or (words[0] in ('t', 'elapsed') and len(words) > 1 and words[1] in TIME_UNITS_S))
 
 
 def _time_unit_s(name):

@@ -300,6 +300,7 @@ class BearingMonitor:
         self.estimate_info = {}
         self.estimate_time_s = None
         self.sized = None  # (estimate, time) of the last estimate with a size
+        self._refused = (0, None)  # chunks refused so far, and when that count last grew
 
     def data_received(self, now_s):
         """Record that valid data arrived at ``now_s`` (monotonic seconds)."""
@@ -318,6 +319,18 @@ class BearingMonitor:
         if estimate.get('fault_detected') and finite_or_none(
                 estimate.get('defect_size_mm')) is not None:
             self.sized = (self.estimate, now_s)
+
+    def _still_refused(self, counters, now_s):
+        """Return :func:`_refused` of ``counters`` while refused chunks keep arriving, else ''."""
+        count = sum(int((counters or {}).get(key, 0)) for key in ('malformed', 'other_sensor'))
+        if count > self._refused[0]:
+            self._refused = (count, now_s)
+        at_s = self._refused[1]
+        # (refusals since the last usable chunk, within the stale timeout: not an old one)
+        if at_s is None or now_s - at_s >= self.thresholds.stale_timeout_s or (
+                self.last_data_s is not None and at_s < self.last_data_s):
+            return ''
+        return _refused(counters)
 
     def _held(self, now_s):
         """Return the last sized estimate and its age when it holds the level now, or None."""
@@ -360,7 +373,7 @@ class BearingMonitor:
             values.append(('window_s', format_value(float(window_s))))
         values += stream_values(counters)
         values.append(('stale_timeout_s', format_value(float(timeout))))
-        refused = _refused(counters)
+        refused = self._still_refused(counters, now_s)
         if self.last_data_s is None:
             waited = now_s - self.start_time_s
             if waited < timeout:

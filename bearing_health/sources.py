@@ -84,6 +84,9 @@ def read_input(path, channel=None, fs_hz=None, sensor_id=None):
         raise InputFormatError(f'{path}: no such file or directory')
     if fs_hz is not None and not (float(fs_hz) > 0 and math.isfinite(float(fs_hz))):
         raise ParameterError('fs_hz', fs_hz, 'must be a positive number')
+    if sensor_id is not None and not _is_bag(path):
+        raise ParameterError('sensor_id', sensor_id, f'only for a bag ({path.name} is a file '
+                             'of one sensor)')
     if _is_bag(path):
         from bearing_health import bags
         recording = bags.read_vibration_bag(path, topic=channel, sensor_id=sensor_id)
@@ -119,15 +122,12 @@ def _assumed_fs(path):
     hint, _ = _name_hints(path)
     if hint is not None:
         return hint, 'its name'
-    names = []
+    # (Only the .npz convention of arrays named DE/FE/BA, as ../shared/data/cwru holds them:
+    # the data centre's .mat files come at 12 and 48 kHz under number names, 105.mat...)
     if path.suffix.lower() == '.npz':
         with np.load(path, allow_pickle=False) as archive:
-            names = archive.files
-    elif path.suffix.lower() == '.mat':
-        from scipy.io import whosmat
-        names = [name for name, _, _ in whosmat(path)]
-    if any(name in CWRU_CHANNELS or CWRU_KEY.match(name) for name in names):
-        return 48000.0, 'its CWRU channel names (the drive-end default)'
+            if any(name in archive.files for name in CWRU_CHANNELS):
+                return 48000.0, 'its CWRU channel names (the drive-end default)'
     return None, ''
 
 
@@ -169,7 +169,9 @@ def _read_npz_archive(path, archive, channel):
             raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
                                    f'channels: {", ".join(signal_arrays(archive)) or "none"}')
     if any(name in names and archive[name].ndim > 0 for name in NPZ_SCALARS):
-        recording = _read_plain_npz(path, archive, key or 'signal')  # (save_npz writes 0-d)
+        default = next((name for name in ('signal',) + CWRU_CHANNELS if name in names),
+                       'signal')
+        recording = _read_plain_npz(path, archive, key or default)  # (save_npz writes 0-d)
     else:
         recording = load_npz_recording(path, channel=key)
     if recording.fs_hz is None:
@@ -384,7 +386,7 @@ def check_output_path(path):
     if not os.access(path.parent, os.W_OK):
         raise InputFormatError(f'--out {path}: folder {path.parent} is not writable')
     suffix = path.suffix.lower()
-    if suffix not in RECORDING_SUFFIXES and re.fullmatch(r'\.[a-z]{1,5}', suffix):
+    if suffix not in RECORDING_SUFFIXES and re.fullmatch(r'\.[a-z][a-z0-9]{0,4}', suffix):
         # (a file's suffix such as .txt or .mat would have named a bag folder y.txt)
         raise ParameterError('out', str(path), f'{suffix} is no output format: use '
                              f'{", ".join(RECORDING_SUFFIXES)}, or a name without a suffix '

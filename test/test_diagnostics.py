@@ -151,3 +151,8 @@ def test_chunks_that_arrive_but_are_refused_are_no_silent_stale():
     assert monitor.status(5.0, counters={'chunks_received': 0}).level == STALE
     # The level rules are part of every status, estimate or not.
     assert monitor.status(5.0).as_dict()['error_size_mm'] == '3.0'
+    # An old refusal does not make a later quiet spell an ERROR: it is STALE.
+    later = BearingMonitor('defect_estimator: de', 'sensor 0', RULES, start_time_s=0.0)
+    assert later.status(1.0, counters={'malformed': 1}).level == OK  # (starting up)
+    later.data_received(2.0)
+    assert later.status(100.0, counters={'malformed': 1}).level == STALE

@@ -60,8 +60,10 @@ def test_cwru_mat(tmp_path):
     assert np.array_equal(sources.read_input(path, channel='FE', fs_hz=12000.0).signal, -x)
     with pytest.raises(InputFormatError, match='available'):
         sources.read_input(path, channel='BA')
-    # No rate in the file or its name: CWRU names imply 48 kHz, as in an .npz, and say so.
-    assert '48000 Hz assumed from its CWRU channel names' in sources.read_input(path).source
+    # No rate in the file or its name: refused. The data centre's .mat files come at 12 and
+    # 48 kHz under number names (105.mat is 12 kHz): 48 kHz assumed would read 4 x off.
+    with pytest.raises(InputFormatError, match='no sample rate.*--fs'):
+        sources.read_input(path)
     savemat(tmp_path / 'plain.mat', {'vib': x[:, None]})
     with pytest.raises(InputFormatError, match='no sample rate.*--fs'):
         sources.read_input(tmp_path / 'plain.mat', channel='vib')
@@ -354,8 +356,8 @@ def test_npz_and_mat_metadata_names_shapes_and_cwru_keys(tmp_path):
         sources.read_input(tmp_path / 'i.npz')
     np.savez(tmp_path / 'k.npz', X238_DE_time=x[:, None], X238_FE_time=-x[:, None])
     for channel, sign in ((None, 1), ('DE', 1), ('fe', -1)):
-        rec = sources.read_input(tmp_path / 'k.npz', channel=channel)
-        assert rec.signal[3] == 3 * sign and '48000 Hz assumed' in rec.source
+        rec = sources.read_input(tmp_path / 'k.npz', channel=channel, fs_hz=12000.0)
+        assert rec.signal[3] == 3 * sign
     np.savez(tmp_path / 'l.npz', DE=x, FE=-x)
     assert sources.read_input(tmp_path / 'l.npz', channel='fe').signal[3] == -3
     savemat(tmp_path / 'l.mat', {'Vib': x[:, None]})
@@ -366,10 +368,10 @@ def test_mat_with_two_records_takes_the_chosen_records_speed(tmp_path):
     x = np.arange(100.0)[:, None]
     path = tmp_path / '99.mat'
     savemat(path, {'X098_DE_time': -x, 'X099_DE_time': x, 'X099RPM': np.array([[1772.0]])})
-    rec = sources.read_input(path)  # (the record the name holds)
+    rec = sources.read_input(path, fs_hz=12000.0)  # (the record the name holds)
     assert rec.channel == 'X099_DE_time' and rec.shaft_hz == pytest.approx(1772 / 60.0)
     assert 'records X098, X099' in rec.source
-    other = sources.read_input(path, channel='X098_DE_time')
+    other = sources.read_input(path, channel='X098_DE_time', fs_hz=12000.0)
     assert other.signal[3] == -3 and other.shaft_hz is None  # (not X099's speed)
 
 
@@ -389,3 +391,12 @@ def test_the_simulators_truth_arrays_are_not_offered_as_channels(tmp_path):
                                      0.05), path)
     with pytest.raises(InputFormatError, match=r'available channels: signal$'):
         sources.read_input(path, channel='XX')
+
+
+def test_a_sensor_id_for_a_file_is_refused_not_ignored(tmp_path):
+    path = tmp_path / 'a.npz'
+    np.savez(path, signal=np.arange(100.0), fs_hz=1000.0)
+    with pytest.raises(ParameterError, match='sensor_id = 7: only for a bag'):
+        sources.read_input(path, sensor_id=7)
+    with pytest.raises(ParameterError, match=r'\.db3 is no output format'):
+        sources.check_output_path(tmp_path / 'x.db3')

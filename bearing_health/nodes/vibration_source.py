@@ -166,7 +166,9 @@ class VibrationSource(Node):
         else:
             from bearing_health.sources import read_input
             recording = read_input(path, channel=self.channel or None,
-                                   fs_hz=self.input_fs_hz or None)
+                                   fs_hz=self.input_fs_hz or None,
+                                   sensor_id=None if self.bag_sensor_id < 0 else
+                                   self.bag_sensor_id)
         self.get_logger().info(
             f'relaying {recording.duration_s:.2f} s of {recording.source} at '
             f'{recording.fs_hz:g} Hz x{self.rate_factor:g}{" (loop)" if self.loop else ""}')
