@@ -90,13 +90,24 @@ class Recording:
         np.savez_compressed(path, **arrays)
 
 
+def one_number(value):
+    """Return a stored value of size 1 (any shape) as a float (NaN kept), else None."""
+    flat = np.asarray(value).reshape(-1)
+    if flat.size != 1:
+        return None
+    try:
+        return float(flat[0])
+    except (TypeError, ValueError):
+        return None
+
+
 def _scalar(archive, key):
     if key not in archive.files:
         return None
-    try:
-        return float(archive[key])
-    except (TypeError, ValueError):
-        raise InputFormatError(f'{key} = {archive[key]!r}: must be one number') from None
+    number = one_number(archive[key])
+    if number is None:
+        raise InputFormatError(f'{key} = {archive[key]!r}: must be one number')
+    return number
 
 
 def one_channel(array, where):

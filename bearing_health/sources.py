@@ -16,7 +16,7 @@ import re
 from bearing_health.bearing import BearingGeometry
 from bearing_health.csv_input import read_csv
 from bearing_health.errors import BearingHealthError, InputFormatError, ParameterError
-from bearing_health.recording import (load_npz_recording, one_channel, Recording,
+from bearing_health.recording import (load_npz_recording, one_channel, one_number, Recording,
                                       signal_arrays, source_with_notes)
 import numpy as np
 
@@ -133,12 +133,8 @@ def _assumed_fs(path):
 
 def _rpm_value(value):
     """Return a stored shaft speed (rpm), or None when it is not one positive number."""
-    flat = np.asarray(value).reshape(-1)
-    try:
-        rpm = float(flat[0]) if flat.size == 1 else math.nan
-    except (TypeError, ValueError):
-        rpm = math.nan
-    return rpm if rpm > 0 and math.isfinite(rpm) else None
+    rpm = one_number(value)
+    return rpm if rpm is not None and rpm > 0 and math.isfinite(rpm) else None
 
 
 def _read_npz(path, channel):
@@ -188,12 +184,8 @@ def _read_plain_npz(path, archive, key):
     values = {}
     for name in NPZ_SCALARS:
         if name in archive.files:
-            flat = archive[name].reshape(-1)
-            try:
-                values[name] = float(flat[0]) if flat.size == 1 else math.nan
-            except (TypeError, ValueError):
-                values[name] = math.nan
-            if not math.isfinite(values[name]):
+            values[name] = one_number(archive[name])
+            if values[name] is None or not math.isfinite(values[name]):
                 raise InputFormatError(f'{path}: {name} = {archive[name]!r}: must be one number')
     bearing = None
     if 'bearing_json' in archive.files:
@@ -357,12 +349,8 @@ def _stored_rate(data, path):
     """Return a rate stored as `fs_hz`, `fs`, `Fs`, `sample_rate`... (size 1), or None."""
     for key in data:
         if str(key).lower() in FS_NAMES:
-            values = np.asarray(data[key]).reshape(-1)
-            try:
-                rate = float(values[0]) if values.size == 1 else math.nan
-            except (TypeError, ValueError):
-                rate = math.nan
-            if not (rate > 0 and math.isfinite(rate)):
+            rate = one_number(data[key])
+            if rate is None or not (rate > 0 and math.isfinite(rate)):
                 raise InputFormatError(f'{path}: {key} = {data[key]!r}: the sample rate must be '
                                        f'one positive number')
             return rate
