@@ -9,6 +9,7 @@ storage file's): such bags are re-read through their storage files, and a bag wh
 promises messages that cannot be read raises instead of reporting 0.
 """
 
+import bisect
 from dataclasses import dataclass
 import functools
 from pathlib import Path
@@ -413,13 +414,21 @@ def contiguous_runs(chunk_list):
     by_sequence = {}
     for index, chunk in enumerate(unique):
         by_sequence.setdefault(chunk.sequence, []).append(index)
+    # The chunks of each sequence number by end time: a chunk's predecessors are looked up
+    # near its start, not among every restart's (quadratic in the restarts).
+    ends = {sequence: sorted((unique[index].end_time_ns, index) for index in indices)
+            for sequence, indices in by_sequence.items()}
     run_of = {}
     continued = set()
     runs = []
     for sequence in sorted(by_sequence):
+        before_ends = ends.get(sequence - 1, [])
         for index in by_sequence[sequence]:
             chunk = unique[index]
-            options = [before for before in by_sequence.get(sequence - 1, ())
+            reach = chunks.time_gap_slack_ns(chunk)
+            lo = bisect.bisect_left(before_ends, (chunk.start_time_ns - reach, -1))
+            hi = bisect.bisect_right(before_ends, (chunk.start_time_ns + reach, len(unique)))
+            options = [before for _, before in before_ends[lo:hi]
                        if before not in continued and _continues(run_of[before], chunk)]
             if options:
                 before = min(options, key=lambda item: (item > index, abs(item - index)))

@@ -331,16 +331,20 @@ def same_rate(fs_a, fs_b):
     return abs(fs_a - fs_b) <= FS_TOLERANCE * max(fs_a, fs_b)
 
 
+def time_gap_slack_ns(chunk):
+    """Return the hole (ns) before ``chunk`` read as jitter: half a chunk, 2 samples, 5 ms."""
+    return max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
+               2.0 * round(1e9 / chunk.fs_hz), TIME_GAP_FLOOR_NS)
+
+
 def leaves_time_gap(end_ns, chunk):
     """
     Return whether ``chunk`` does not follow on from a stream that ended at ``end_ns``.
 
-    A hole (or overlap) of over half a chunk, two samples and 5 ms, whichever is most, is
-    lost samples at the source; less is stamp jitter and rounding.
+    A hole (or overlap) over :func:`time_gap_slack_ns` is lost samples at the source; less is
+    stamp jitter and rounding.
     """
-    slack_ns = max(0.5 * (chunk.end_time_ns - chunk.start_time_ns),
-                   2.0 * round(1e9 / chunk.fs_hz), TIME_GAP_FLOOR_NS)
-    return abs(chunk.start_time_ns - end_ns) > slack_ns
+    return abs(chunk.start_time_ns - end_ns) > time_gap_slack_ns(chunk)
 
 
 def operating_point(pieces):
