@@ -396,6 +396,9 @@ class StreamCounters:
         Consecutive chunks whose start times leave a hole (or overlap) of over half a chunk,
         two samples and 5 ms, whichever is most: samples lost at the source (the window
         resets, nothing is spliced).
+    unit_changes : int
+        Changes of the ``units`` code (g <-> m/s^2): samples of two units are never mixed in
+        one window (the window resets).
     malformed : int
         Messages rejected by :func:`decode_chunk`.
     malformed_by_reason : dict
@@ -414,6 +417,7 @@ class StreamCounters:
     fs_changes: int = 0
     restarts: int = 0
     time_gaps: int = 0
+    unit_changes: int = 0
     malformed: int = 0
     malformed_by_reason: dict = None
     last_malformed: str = ''
@@ -465,6 +469,7 @@ class ChunkAssembler:
         self._expected = None
         self._end_ns = 0
         self.fs_hz = None
+        self.units = None
         self.last_sequence = None
 
     def _reset_window(self):
@@ -581,6 +586,10 @@ class ChunkAssembler:
         elif self._filled and leaves_time_gap(self._end_ns, chunk):
             self.counters.time_gaps += 1
             self._reset_window()
+        elif self.units is not None and chunk.units != self.units:
+            self.counters.unit_changes += 1
+            self._reset_window()
+        self.units = chunk.units
         if self._filled == 0:
             # (a window keeps the rate of its first chunk: reported rates that jitter within
             # FS_TOLERANCE neither creep nor resize the window)

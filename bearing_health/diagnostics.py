@@ -44,8 +44,8 @@ ESTIMATE_KEYS = (
     'defect_size_mm_corrected_long', 'detection_confidence', 'shaft_hz', 'bpfo_hz',
     'passes_used', 'entry_exit_angle_deg', 'defect_angle_deg', 'element_spacing_deg')
 STREAM_KEYS = ('chunks_received', 'chunks_used', 'chunks_lost', 'gaps', 'duplicates',
-               'out_of_order', 'fs_changes', 'restarts', 'time_gaps', 'malformed',
-               'other_sensor')
+               'out_of_order', 'fs_changes', 'restarts', 'time_gaps', 'unit_changes',
+               'malformed', 'other_sensor')
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,7 @@ def stream_summary(counters):
         return ''
     parts = [f'{counters[key]} {key.replace("_", " ")}' for key in
              ('chunks_lost', 'duplicates', 'out_of_order', 'fs_changes', 'restarts',
-              'time_gaps')
+              'time_gaps', 'unit_changes')
              if counters.get(key)]
     if counters.get('malformed'):
         last = counters.get('last_malformed', '').split(':')[0]
@@ -244,7 +244,8 @@ def _refused(counters):
 def _loses_data(counters):
     """Whether a counters dict shows chunks lost, rejected or cut off from the window."""
     return bool(counters) and any(counters.get(key) for key in (
-        'chunks_lost', 'gaps', 'fs_changes', 'restarts', 'time_gaps', 'malformed'))
+        'chunks_lost', 'gaps', 'fs_changes', 'restarts', 'time_gaps', 'unit_changes',
+        'malformed'))
 
 
 def stream_values(counters):

@@ -236,3 +236,14 @@ def test_assembler_a_measured_rate_that_jitters_is_one_rate():
     assembler.push(make_chunk(30, fs=48000.0, start_ns=round(30 * 100e9 / FS)))
     assert assembler.counters.fs_changes == 1 and assembler.fs_hz == 48000.0
     assert assembler.filled_samples == 100
+
+
+def test_assembler_never_mixes_units_in_a_window():
+    # A source switching from g to m/s^2 mid-stream had both units in one window (a x9.81 step).
+    assembler = ChunkAssembler(window_samples=1000, reorder_depth=0)
+    for sequence in range(5):
+        units = 1 if sequence < 3 else 0
+        assembler.push(decode_chunk(encode_chunk(np.full(100, 1.0), FS, sequence=sequence,
+                                                 start_time_ns=round(sequence * 100e9 / FS),
+                                                 units=units)))
+    assert assembler.counters.unit_changes == 1 and assembler.filled_samples == 200
