@@ -404,13 +404,13 @@ def contiguous_runs(chunk_list):
     """
     Split one sensor's chunks into stretches contiguous in sequence, time, rate and units.
 
-    Repeats are dropped first (:func:`drop_repeats`). A chunk continues the chunk of the previous
-    sequence number that ends where it starts (:func:`chunks.leaves_time_gap`, as the node's
-    assembler), at the stretch's rate (:func:`chunks.same_rate`) and in the same units; of
-    several, the nearest before it in bag order (a source restarted with its clock). Returns the
-    stretches (lists of chunks in sequence order) in time order.
+    ``chunk_list`` holds no repeats (:func:`drop_repeats` first). A chunk continues the chunk
+    of the previous sequence number that ends where it starts (:func:`chunks.leaves_time_gap`,
+    as the node's assembler), at the stretch's rate (:func:`chunks.same_rate`) and in the same
+    units; of several, the nearest before it in bag order (a source restarted with its clock).
+    Returns the stretches (lists of chunks in sequence order) in time order.
     """
-    unique, _ = drop_repeats(chunk_list)
+    unique = list(chunk_list)
     by_sequence = {}
     for index, chunk in enumerate(unique):
         by_sequence.setdefault(chunk.sequence, []).append(index)

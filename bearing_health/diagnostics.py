@@ -401,9 +401,12 @@ class BearingMonitor:
         else:
             level, message = classify(self.estimate, self.thresholds)
             held = self._held(now_s)
-            if held is not None and classify(held[0], self.thresholds)[0] > level:
-                level, message = classify(held[0], self.thresholds)
-                message += f' (sized {held[1]:.0f} s ago; this window found it, unsized)'
+            held_level, held_message = (classify(held[0], self.thresholds) if held
+                                        else (level, message))
+            if held_level > level:
+                level = held_level
+                message = (f'{held_message} (sized {held[1]:.0f} s ago; this window found '
+                           'it, unsized)')
                 values.append(('size_held_s', format_value(held[1])))
         if self.last_data_s is not None:
             values.append(('data_age_s', format_value(now_s - self.last_data_s)))

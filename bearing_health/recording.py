@@ -101,12 +101,12 @@ def one_number(value):
         return None
 
 
-def _scalar(archive, key):
+def _scalar(archive, key, path):
     if key not in archive.files:
         return None
     number = one_number(archive[key])
     if number is None:
-        raise InputFormatError(f'{key} = {archive[key]!r}: must be one number')
+        raise InputFormatError(f'{path}: {key} = {archive[key]!r}: must be one number')
     return number
 
 
@@ -159,11 +159,11 @@ def load_npz_recording(path, channel=None):
                      if name.startswith('truth_')}
             return Recording(
                 signal=signal,
-                fs_hz=_scalar(archive, 'fs_hz'),
-                shaft_hz=_scalar(archive, 'shaft_hz'),
-                load_n=_scalar(archive, 'load_n'),
+                fs_hz=_scalar(archive, 'fs_hz', path),
+                shaft_hz=_scalar(archive, 'shaft_hz', path),
+                load_n=_scalar(archive, 'load_n', path),
                 bearing=bearing, defect=defect, truth=truth,
-                start_time_s=_scalar(archive, 'start_time_s') or 0.0,
+                start_time_s=_scalar(archive, 'start_time_s', path) or 0.0,
                 channel=str(archive['channel']) if 'channel' in names else channel,
                 source=str(path))
         except BearingHealthError:

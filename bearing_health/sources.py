@@ -13,7 +13,6 @@ import os
 from pathlib import Path
 import re
 
-from bearing_health.bearing import BearingGeometry
 from bearing_health.csv_input import read_csv
 from bearing_health.errors import BearingHealthError, InputFormatError, ParameterError
 from bearing_health.recording import (load_npz_recording, one_channel, one_number, Recording,
@@ -164,40 +163,10 @@ def _read_npz_archive(path, archive, channel):
         if key is None:
             raise InputFormatError(f'channel = {channel!r}: not in {path.name}; available '
                                    f'channels: {", ".join(signal_arrays(archive)) or "none"}')
-    if any(name in names and archive[name].ndim > 0 for name in NPZ_SCALARS):
-        default = next((name for name in ('signal',) + CWRU_CHANNELS if name in names),
-                       'signal')
-        recording = _read_plain_npz(path, archive, key or default)  # (save_npz writes 0-d)
-    else:
-        recording = load_npz_recording(path, channel=key)
+    recording = load_npz_recording(path, channel=key)  # (size-1 metadata of any shape too)
     if recording.fs_hz is None:
         recording.fs_hz = _stored_rate(archive, path)
     return recording
-
-
-NPZ_SCALARS = ('fs_hz', 'shaft_hz', 'load_n', 'start_time_s')
-
-
-def _read_plain_npz(path, archive, key):
-    """Read a user's archive whose metadata are size-1 arrays (``fs_hz = [48000.]``)."""
-    import json
-    values = {}
-    for name in NPZ_SCALARS:
-        if name in archive.files:
-            values[name] = one_number(archive[name])
-            if values[name] is None or not math.isfinite(values[name]):
-                raise InputFormatError(f'{path}: {name} = {archive[name]!r}: must be one number')
-    bearing = None
-    if 'bearing_json' in archive.files:
-        try:
-            bearing = BearingGeometry.from_dict(json.loads(str(archive['bearing_json'])))
-        except ValueError as error:
-            raise InputFormatError(f'{path}: unreadable bearing_json ({error})') from None
-    return Recording(signal=one_channel(archive[key], f'{path.name}: {key}'),
-                     fs_hz=values.get('fs_hz'), shaft_hz=values.get('shaft_hz'),
-                     load_n=values.get('load_n'), bearing=bearing,
-                     start_time_s=values.get('start_time_s', 0.0), channel=key,
-                     source=str(path))
 
 
 def _read_wav(path, channel):
