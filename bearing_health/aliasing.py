@@ -91,10 +91,12 @@ from bearing_health.defect import OuterRaceDefect
 from bearing_health.element_jitter import entry_alignment, LONGER_DB
 from bearing_health.errors import (BearingHealthError, ParameterError, require_range,
                                    SignalError)
+from bearing_health.free_response import (dominant_mode, fixed_mode_residuals, has_mode,
+                                          parabolic_minimum, segment_modes, spectral_peak_hz,
+                                          window_bounds, window_matrix)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import (check_signal, hann_window, RING_DOWN_FACTOR,
+from bearing_health.signal import (check_signal, RING_DOWN_FACTOR,
                                    squared_envelope_rfft, whiten)
-import numba
 import numpy as np
 from scipy import fft as sp_fft
 from scipy import signal as sps
@@ -461,205 +463,8 @@ def _low_band(x, fs_hz, band_hz):
     return np.ascontiguousarray(low[::step]), f_fine / step, (fine, f_fine, top_fine)
 
 
-def _window_bounds(n_samples, fs_hz, windows):
-    """Return (starts, lengths) in samples of the windows (seconds) that lie in the record."""
-    w = np.asarray(windows, dtype=np.float64).reshape(-1, 2)
-    i0 = np.ceil(w[:, 0] * fs_hz).astype(np.int64)
-    i1 = np.floor(w[:, 1] * fs_hz).astype(np.int64)
-    ok = (i0 >= 0) & (i1 <= n_samples) & (i1 > i0)
-    return i0[ok], (i1 - i0)[ok]
-
-
-@numba.njit(cache=True, fastmath=True)
-def _lp_normal_equations(y, starts, lengths, order):
-    """
-    Covariance-method linear prediction over joined segments: (D^T D, D^T s).
-
-    Row n of a segment's design matrix is (s[n-1], ..., s[n-order]), its target s[n]; rows
-    that would straddle a joint are not formed. With r(i, j) = sum_{n=order}^{L-1} s[n-i]
-    s[n-j], only r(0, j) takes a full sum: r(i+1, j+1) = r(i, j) + s[order-1-i] s[order-1-j]
-    - s[L-1-i] s[L-1-j] (the window shifted by one sample).
-    """
-    r = np.zeros((order + 1, order + 1))
-    cov = np.empty((order + 1, order + 1))
-    for k in range(lengths.size):
-        length = lengths[k]
-        seg = y[starts[k]:starts[k] + length]
-        for j in range(order + 1):
-            acc = 0.0
-            for n in range(order, length):
-                acc += seg[n] * seg[n - j]
-            cov[0, j] = acc
-        for i in range(order):
-            for j in range(i, order):
-                cov[i + 1, j + 1] = (cov[i, j] + seg[order - 1 - i] * seg[order - 1 - j]
-                                     - seg[length - 1 - i] * seg[length - 1 - j])
-        for i in range(order + 1):
-            for j in range(i, order + 1):
-                r[i, j] += cov[i, j]
-    normal = np.empty((order, order))
-    for i in range(order):
-        for j in range(i, order):
-            normal[i, j] = normal[j, i] = r[i + 1, j + 1]
-    return normal, r[0, 1:].copy()
-
-
-@numba.njit(cache=True, error_model='numpy')
-def _complex_solve(a, b):
-    """
-    Solve a small complex system by Gaussian elimination with partial pivoting (in place).
-
-    Returns an empty array when ``a`` is singular to working precision.
-    """
-    m = b.size
-    scale = 0.0  # squared magnitudes throughout (no square roots)
-    for i in range(m):
-        for j in range(m):
-            scale = max(scale, a[i, j].real ** 2 + a[i, j].imag ** 2)
-    for col in range(m):
-        piv = col
-        best = a[col, col].real ** 2 + a[col, col].imag ** 2
-        for i in range(col + 1, m):
-            mag = a[i, col].real ** 2 + a[i, col].imag ** 2
-            if mag > best:
-                piv, best = i, mag
-        if best <= 1e-28 * scale:
-            return np.empty(0, dtype=np.complex128)
-        if piv != col:
-            for j in range(m):
-                a[col, j], a[piv, j] = a[piv, j], a[col, j]
-            b[col], b[piv] = b[piv], b[col]
-        inv_pivot = 1.0 / a[col, col]
-        for i in range(col + 1, m):
-            f = a[i, col] * inv_pivot
-            for j in range(col, m):
-                a[i, j] -= f * a[col, j]
-            b[i] -= f * b[col]
-    x = np.empty(m, dtype=np.complex128)
-    for i in range(m - 1, -1, -1):
-        acc = b[i]
-        for j in range(i + 1, m):
-            acc -= a[i, j] * x[j]
-        x[i] = acc / a[i, i]
-    return x
-
-
-@numba.njit(cache=True, error_model='numpy')
-def _modal_energies(y, starts, lengths, poles, n_upper):
-    """
-    Energy of each of the first ``n_upper`` modes z^n summed over the segments (Prony).
-
-    ``poles`` are the upper poles followed by their conjugates. Per segment the amplitudes
-    solve the least-squares normal equations G c = V^H s with G_ab = sum_{n<L} conj(z_a)^n
-    z_b^n = (1 - q^L) / (1 - q), q = conj(z_a) z_b; a mode's energy is 2 |c|^2 sum |z|^(2n).
-    """
-    m = poles.size
-    energy = np.zeros(n_upper)
-    gram = np.empty((m, m), dtype=np.complex128)
-    rhs = np.empty(m, dtype=np.complex128)
-    power = np.empty(m, dtype=np.complex128)
-    conj = poles.conjugate()
-    # 1 / (1 - q) does not depend on the segment; NaN marks q = 1 (the sum is then L).
-    inv = np.empty((m, m), dtype=np.complex128)
-    for a in range(m):
-        for b in range(m):
-            q = conj[a] * poles[b]
-            inv[a, b] = np.nan if abs(1.0 - q) < 1e-9 else 1.0 / (1.0 - q)
-    for seg in range(lengths.size):
-        length = lengths[seg]
-        # V^H s for the upper poles, their power sequences advanced together (power ends at
-        # conj(z)^L); the conjugate poles' sums are the conjugates (the signal is real).
-        rhs[:n_upper] = 0.0
-        power[:n_upper] = 1.0
-        for n in range(starts[seg], starts[seg] + length):
-            v = y[n]
-            for a in range(n_upper):
-                rhs[a] += v * power[a]
-                power[a] *= conj[a]
-        for a in range(n_upper):
-            rhs[n_upper + a] = rhs[a].conjugate()
-            power[n_upper + a] = power[a].conjugate()
-        for a in range(m):
-            for b in range(a, m):
-                if np.isnan(inv[a, b].real):
-                    gram[a, b] = length
-                else:
-                    gram[a, b] = (1.0 - power[a] * power[b].conjugate()) * inv[a, b]
-                gram[b, a] = gram[a, b].conjugate()  # Hermitian
-        coef = _complex_solve(gram, rhs)
-        if coef.size == 0:
-            return np.full(n_upper, np.nan)
-        for a in range(n_upper):
-            q2 = abs(poles[a]) ** 2
-            norm = length if abs(1.0 - q2) < 1e-9 else (1.0 - abs(power[a]) ** 2) / (1.0 - q2)
-            energy[a] += 2.0 * abs(coef[a]) ** 2 * norm
-    return energy
-
-
-@numba.njit(cache=True)
-def _modes_kernel(y, starts, lengths, order):
-    """
-    Return the upper poles of the joint linear predictor and their modal energies.
-
-    Roots of z^p - a_1 z^(p-1) - ... - a_p are the eigenvalues of the companion matrix; the
-    poles with a positive imaginary part (above 1e-9) are kept, with their conjugates for
-    the Prony amplitudes.
-    """
-    normal, rhs = _lp_normal_equations(y, starts, lengths, order)
-    ridge = 1e-12 * np.trace(normal)
-    for i in range(order):
-        normal[i, i] += ridge
-    a = np.linalg.solve(normal, rhs)
-    companion = np.zeros((order, order), dtype=np.complex128)
-    companion[0, :] = a
-    for i in range(1, order):
-        companion[i, i - 1] = 1.0
-    poles = np.linalg.eigvals(companion)
-    upper = poles[poles.imag > 1e-9]
-    if upper.size == 0:
-        return upper, np.zeros(0)
-    allp = np.concatenate((upper, upper.conjugate()))
-    return upper, _modal_energies(y, starts, lengths, allp, upper.size)
-
-
-def _segment_modes(y, fs_hz, bounds, order):
-    """
-    Joint linear prediction over free-response segments, then modal energies (Prony).
-
-    ``bounds`` are the segments' (starts, lengths) in samples of ``y`` (:func:`_window_bounds`);
-    segments of ``order + 2`` samples or fewer are left out. Returns a list of (frequency_hz,
-    damping_ratio, energy) for the complex pole pairs.
-    """
-    keep = bounds[1] > order + 2
-    if not np.any(keep):
-        return []
-    try:
-        upper, energy = _modes_kernel(y, bounds[0][keep], bounds[1][keep], order)
-    except np.linalg.LinAlgError:
-        return []
-    if upper.size == 0 or not np.all(np.isfinite(energy)):
-        return []
-    modes = []
-    for k, p in enumerate(upper):
-        log_r, arg = math.log(abs(p)), math.atan2(p.imag, p.real)
-        modes.append((arg * fs_hz / (2.0 * math.pi), -log_r / math.hypot(log_r, arg),
-                      energy[k]))
-    return modes
-
-
-def _dominant(modes, f_lo, f_hi, max_damping=0.4):
-    """Return the most energetic mode within a band and a damping limit, or None."""
-    ok = [m for m in modes if f_lo <= m[0] <= f_hi and -0.02 <= m[1] <= max_damping]
-    return max(ok, key=lambda m: m[2]) if ok else None
-
-
 def _truncate(windows, length_s):
     return [(a, min(b, a + length_s)) for a, b in windows]
-
-
-def _has_mode(modes, freq_hz, min_energy, tolerance=0.04):
-    """Whether ``modes`` hold one within +-tolerance of ``freq_hz`` with at least that energy."""
-    return any(abs(m[0] / freq_hz - 1.0) < tolerance and m[2] >= min_energy for m in modes)
 
 
 def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, orders):
@@ -673,22 +478,22 @@ def _ratio_once(y, fs_hz, gap_windows, rest_windows, options, ratio_floor, order
     band_lo = options.mode_band_hz[0]
     band_hi = min(options.mode_band_hz[1], 0.4 * fs_hz)
     out = []
-    rest_bounds = _window_bounds(y.size, fs_hz, rest_windows)
-    gap_bounds = _window_bounds(y.size, fs_hz, gap_windows)
+    rest_bounds = window_bounds(y.size, fs_hz, rest_windows)
+    gap_bounds = window_bounds(y.size, fs_hz, gap_windows)
     for order in orders:
-        rest_modes = _segment_modes(y, fs_hz, rest_bounds, order)
-        gap_modes = _segment_modes(y, fs_hz, gap_bounds, order)
+        rest_modes = segment_modes(y, fs_hz, rest_bounds, order)
+        gap_modes = segment_modes(y, fs_hz, gap_bounds, order)
         candidates = sorted((m for m in rest_modes if band_lo <= m[0] <= band_hi
                              and -0.02 <= m[1] <= MAX_DAMPING), key=lambda m: -m[2])
         for rest in candidates:
-            gap = _dominant(gap_modes, ratio_floor * rest[0], MAX_PAIR_RATIO * rest[0],
-                            MAX_PAIR_DAMPING)
+            gap = dominant_mode(gap_modes, ratio_floor * rest[0], MAX_PAIR_RATIO * rest[0],
+                                MAX_PAIR_DAMPING)
             if gap is None or rest[1] > MAX_PAIR_DAMPING:
                 continue
             # A shifted mode, not two modes present in both states (noise and filter poles
             # are): the rest frequency must be (nearly) absent from the gap and vice versa.
-            if (_has_mode(gap_modes, rest[0], 0.5 * gap[2])
-                    or _has_mode(rest_modes, gap[0], 0.5 * rest[2])):
+            if (has_mode(gap_modes, rest[0], 0.5 * gap[2])
+                    or has_mode(rest_modes, gap[0], 0.5 * rest[2])):
                 continue
             out.append((gap[0] / rest[0], rest[0], gap[0], rest[1], gap[1]))
             break
@@ -733,96 +538,6 @@ def _frequency_ratio(y, fs_hz, gap_windows, rest_windows, options, ratio_floor):
 
 # --- feature 1b: the same ratio from windows too short for linear prediction -------------
 
-def _window_matrix(y, fs_hz, windows, min_samples):
-    """Stack the windows' samples, zero-padded, with a mask; rows too short are dropped."""
-    w = np.asarray(windows, dtype=np.float64).reshape(-1, 2)
-    i0 = np.ceil(w[:, 0] * fs_hz).astype(np.int64)
-    i1 = np.floor(w[:, 1] * fs_hz).astype(np.int64)
-    ok = (i0 >= 0) & (i1 <= y.size) & (i1 - i0 >= min_samples)
-    if not np.any(ok):
-        return None, None
-    i0, lengths = i0[ok], (i1 - i0)[ok]
-    inside = np.arange(lengths.max())[None, :] < lengths[:, None]
-    # One gather for all rows (indices past a row's end are clipped, then masked out).
-    data = np.where(inside, y[np.minimum(i0[:, None] + np.arange(inside.shape[1]), y.size - 1)],
-                    0.0)
-    return data, inside.astype(np.float64)
-
-
-def _spectral_peak_hz(y, fs_hz, windows, f_guess_hz, cycles=8.0, band_hz=None):
-    """
-    Return the peak of the averaged Hann periodogram of the windows near ``f_guess_hz``.
-
-    The frequency of largest power within 0.8 .. 1.25 x the guess, or within ``band_hz`` when
-    given (parabolic interpolation on the zero-padded spectrum), or None (peak on an edge).
-    Each window contributes its first ``cycles`` periods of the guess.
-    """
-    n = int(min(cycles / f_guess_hz * fs_hz,
-                median([b - a for a, b in windows]) * fs_hz))
-    if n < 8:
-        return None
-    starts = [int(math.ceil(a * fs_hz)) for a, _ in windows]
-    segs = [y[i:i + n] for i in starts if i >= 0 and i + n <= y.size]
-    if len(segs) < 3:
-        return None
-    data = np.array(segs)
-    nfft = 1 << int(math.ceil(math.log2(16 * n)))
-    spectra = np.fft.rfft(data * hann_window(n), nfft)
-    freqs = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
-    lo, hi = band_hz if band_hz is not None else (0.8 * f_guess_hz, 1.25 * f_guess_hz)
-    band = np.flatnonzero((freqs >= lo) & (freqs <= hi))
-    if band.size < 3:
-        return None
-    # The power in the band alone (the peak and its two neighbours lie in it).
-    power = np.mean(np.abs(spectra[:, band[0]:band[-1] + 1]) ** 2, axis=0)
-    i = int(np.argmax(power))
-    if i in (0, power.size - 1):
-        return None
-    k = int(band[i])
-    lp = np.log(power[i - 1:i + 2] + 1e-300)
-    shift = 0.5 * (lp[0] - lp[2]) / (lp[0] - 2.0 * lp[1] + lp[2])
-    return float(freqs[k] + shift * (freqs[1] - freqs[0]))
-
-
-def _fixed_mode_residuals(data, mask, fs_hz, freqs_hz, zeta):
-    """
-    Residual energy of each window after a fit of one damped mode of fixed frequency.
-
-    Per window and per frequency: least squares on [e^-zwt cos wt, e^-zwt sin wt] with free
-    amplitudes (the mode's shape is fixed, its amplitude and phase are not; no offset term,
-    which would trade off against the frequency in windows under a period). Returns an array
-    (windows, frequencies).
-    """
-    t = np.arange(data.shape[1]) / fs_hz
-    w = 2.0 * math.pi * np.asarray(freqs_hz, dtype=np.float64)[:, None]
-    dec = np.exp(-zeta * w * t[None, :])
-    cos_b, sin_b = dec * np.cos(w * t), dec * np.sin(w * t)
-    # 2 x 2 normal equations per (frequency, window), solved in closed form.
-    g11 = (cos_b * cos_b) @ mask.T
-    g12 = (cos_b * sin_b) @ mask.T
-    g22 = (sin_b * sin_b) @ mask.T
-    p1 = cos_b @ data.T
-    p2 = sin_b @ data.T
-    det = g11 * g22 - g12 ** 2
-    det = np.where(det > 1e-12 * (g11 * g22 + 1e-300), det, np.inf)
-    explained = (g22 * p1 ** 2 - 2.0 * g12 * p1 * p2 + g11 * p2 ** 2) / det
-    return (np.sum(data ** 2, axis=1)[None, :] - explained).T
-
-
-def _parabolic_minimum(x, values):
-    """Return the abscissa of the least value, refined by a parabola through its neighbours."""
-    k = int(np.argmin(values))
-    if k == 0 or k == values.size - 1:
-        return float(x[k])
-    y0, y1, y2 = (float(v) for v in values[k - 1:k + 2])
-    curvature = y0 - 2.0 * y1 + y2
-    if curvature <= 0.0:
-        return float(x[k])
-    # Uniform grid: vertex offset in steps, within half a step of the least point.
-    step = float(x[k + 1] - x[k])
-    return float(x[k]) + step * max(-0.5, min(0.5, 0.5 * (y0 - y2) / curvature))
-
-
 def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, options,
                         pivot_s, margin_s):
     """
@@ -844,7 +559,7 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     # The ringing decays into the noise: at most SHORT_FIT_CYCLES periods of the slowest mode.
     slowest_hz = f_long_hz * (0.6 if gap_is_short else 1.0)
     windows = _truncate(windows, SHORT_FIT_CYCLES / slowest_hz)
-    data, mask = _window_matrix(y, fd, windows, 6)
+    data, mask = window_matrix(y, fd, windows, 6)
     if data is None or data.shape[0] < max(options.min_passes, N_BLOCKS):
         return None
     length_s = float(np.median(mask.sum(axis=1))) / fd
@@ -858,7 +573,7 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     long_cols = slice(HYPOTHESIS_POINTS, 2 * HYPOTHESIS_POINTS)
     scan_cols = slice(2 * HYPOTHESIS_POINTS, None)
     cycles = length_s * float(min(freqs[short_cols].min(), freqs[long_cols].min()))
-    res = _fixed_mode_residuals(data, mask, fd, freqs, zeta)
+    res = fixed_mode_residuals(data, mask, fd, freqs, zeta)
     energy = float(np.sum(data ** 2))
     blocks = np.array_split(np.arange(data.shape[0]), N_BLOCKS)
     # Per block: log residual ratio short / long (> 0: the long hypothesis fits better).
@@ -873,8 +588,8 @@ def _short_window_score(y, fd, rows, gap_is_short, f_long_hz, zeta, log_ratios, 
     # The free ratio between the scan points (parabola through the least residual and its
     # neighbours), and its measured scatter: the blocks' free ratios, spread / sqrt(blocks).
     log_scan = np.log(scan)
-    free = _parabolic_minimum(log_scan, total[scan_cols])
-    block_free = [_parabolic_minimum(log_scan, res[part, scan_cols].sum(axis=0))
+    free = parabolic_minimum(log_scan, total[scan_cols])
+    block_free = [parabolic_minimum(log_scan, res[part, scan_cols].sum(axis=0))
                   for part in blocks]
     free_sd = float(np.std(block_free, ddof=1)) / math.sqrt(len(blocks))
     best_residual = float(np.min(total[scan_cols]))
@@ -911,13 +626,13 @@ def _short_window_decision(fine, y, fd, rows, windows, gap_is_short, freqs_hz, d
         # inside the mode band (a mode that does not shift fails the gates below).
         band = (2.0 * options.mode_band_hz[0], 0.8 * min(options.mode_band_hz[1], 0.4 * fd))
         zeta = 0.03
-        peak = _spectral_peak_hz(y, fd, long_windows, band[0] / 8.0, band_hz=band)
+        peak = spectral_peak_hz(y, fd, long_windows, band[0] / 8.0, band_hz=band)
     else:
         f_long = freqs_hz[0] if gap_is_short else freqs_hz[1]
         zeta = min(max(dampings[0] if gap_is_short else dampings[1], 0.005), 0.2)
         # The long windows' spectral peak near the linear-prediction mode is the steadier
         # estimate of its frequency (the prediction poles wander with the order and noise).
-        peak = _spectral_peak_hz(y, fd, long_windows, f_long)
+        peak = spectral_peak_hz(y, fd, long_windows, f_long)
     evidence['short_window_spectral_peak_hz'] = float('nan') if peak is None else peak
     if peak is None:
         return None, 'no spectral peak of the mode in the long windows'
