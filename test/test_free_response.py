@@ -13,7 +13,7 @@ ZETA = 0.03
 
 
 def _ringing_windows(n_windows=40, window_s=0.004, spacing_s=0.01, noise=0.01, seed=3):
-    """A damped mode restarted with random amplitude and phase in each window, plus noise."""
+    """Return a damped mode restarted with random amplitude and phase per window, plus noise."""
     rng = np.random.default_rng(seed)
     y = noise * rng.standard_normal(int(n_windows * spacing_s * FS_HZ) + 10)
     w = 2.0 * math.pi * MODE_HZ
