@@ -35,6 +35,8 @@ import math
 from typing import NamedTuple
 
 from bearing_health import signal as sig
+from bearing_health.coherent_mean import (coherent_entry, coherent_mean_spectrum, entry_trace,
+                                          first_own_excursion, fractional_delays)
 from bearing_health.element_jitter import entry_alignment
 from bearing_health.errors import SignalError
 import numpy as np
@@ -174,13 +176,6 @@ class PassEvents:
         return self.exit_times_s[ok] - self.entry_times_s[ok]
 
 
-def _smooth(x, n):
-    if n <= 1:
-        return x
-    kernel = np.hanning(n + 2)[1:-1]
-    return np.convolve(x, kernel / kernel.sum(), mode='same')
-
-
 def _parabolic(y, i):
     if 0 < i < y.size - 1:
         a, b, c = y[i - 1], y[i], y[i + 1]
@@ -246,13 +241,6 @@ def _onto_high_band_burst(impacts, energy, period_n, reach_n, after_n=None, min_
     return impacts + float(top - half)
 
 
-def _crossing(y, i, level):
-    """Fractional index between i - 1 and i where ``y`` rises through ``level``."""
-    if i <= 0 or y[i] == y[i - 1]:
-        return float(i)
-    return float(i - 1) + float(np.clip((level - y[i - 1]) / (y[i] - y[i - 1]), 0.0, 1.0))
-
-
 def _burst_onset(energy, start, stop, level, max_quiet_n):
     """
     Walk back from ``stop`` to the earliest sample above ``level``, bridging quiet runs.
@@ -272,7 +260,7 @@ def _burst_onset(energy, start, stop, level, max_quiet_n):
             quiet += 1
             if quiet > max_quiet_n:
                 break
-    return _crossing(energy, first, level)
+    return sig.rising_crossing(energy, first, level)
 
 
 def _arrivals(energy, onset, stop, level, valley=0.5):
@@ -305,7 +293,8 @@ def _arrivals(energy, onset, stop, level, valley=0.5):
                 break  # no rise after the valley before stop: one arrival
             out.append((start, peak, start_level))
             start_level = max(level, float(energy[j]))
-            start, peak, i = _crossing(energy, k + 1, start_level), float(energy[k + 1]), k + 1
+            start = sig.rising_crossing(energy, k + 1, start_level)
+            peak, i = float(energy[k + 1]), k + 1
         else:
             i = max(j, i + 1)  # (a NaN sample neither climbs nor falls: step over it)
     out.append((start, max(peak, float(energy[stop])), start_level))
@@ -439,7 +428,7 @@ def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
         i += 1
     if energy[i] < upper:
         return lowest
-    rise = _crossing(energy, i, upper) - onset
+    rise = sig.rising_crossing(energy, i, upper) - onset
     shares = np.geomspace(lowest, 1.0 / ratio, grid)
     climbs = np.array([_kernel_lead(kernel, m) - _kernel_lead(kernel, ratio * m)
                        for m in shares])
@@ -515,7 +504,7 @@ def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
             end += 1
         top = i + int(np.argmax(energy[i:end]))
         if _above_spread(energy, top, spread_from, burst.stop, burst.kernel, factor):
-            return _crossing(energy, i, level)
+            return sig.rising_crossing(energy, i, level)
         i = end
     return None
 
@@ -539,7 +528,7 @@ def _kernel_lead(kernel, fraction):
         i -= 1
     if i == 0 or kernel[i - 1] >= level:
         return float(peak - i)
-    return float(peak - _crossing(kernel, i, level))
+    return float(peak - sig.rising_crossing(kernel, i, level))
 
 
 def _band_kernel(size, fs_hz, band_hz, taper=0.25):
@@ -580,192 +569,6 @@ def _exit_leakage(power, start, stop, exit_first, n, fs_hz, band_hz):
     return (weights * power[exit_first:][None, :]).max(axis=1)
 
 
-def fractional_delays(whitened, centres, before_n, after_n, max_lag_n=4.0, iterations=3,
-                      upsample=16):
-    """
-    Per-pass sub-sample delays (samples) that align the whitened impact waveforms coherently.
-
-    Each pass's segment ``[centre - before_n, centre + after_n)`` is cross-correlated with the
-    coherent mean of the aligned segments (iterated), by the FFT with ``upsample``-fold
-    interpolation of the correlation; lags are limited to +-``max_lag_n``. The impacts of one
-    spall repeat the same waveform pass after pass (the synchronous average of Sawalhi &
-    Randall relies on it), so their relative timing is fixed to a fraction of a sample even
-    where the envelope of a single pass is ambiguous by several. Delays have median 0.
-    """
-    offsets = np.arange(-before_n, after_n)
-    seg = whitened[centres[:, None] + offsets[None, :]]
-    seg = seg - seg.mean(axis=1, keepdims=True)
-    size = 2 * offsets.size
-    spec = sp_fft.rfft(seg, size, axis=1)
-    freqs = sp_fft.rfftfreq(size)
-    # The correlation only at the lags searched, evaluated straight from the cross-spectrum.
-    lags = np.linspace(-max_lag_n, max_lag_n, int(round(2 * max_lag_n * upsample)) + 1)
-    weight = np.full(freqs.size, 2.0)
-    weight[0] = 1.0
-    if size % 2 == 0:
-        weight[-1] = 1.0
-    steer = weight[:, None] * np.exp(2j * math.pi * freqs[:, None] * lags[None, :])
-    delays = np.zeros(centres.size)
-    for _ in range(iterations):
-        aligned = spec * np.exp(2j * math.pi * freqs[None, :] * delays[:, None])
-        template = aligned.mean(axis=0)
-        corr = np.real((spec * np.conj(template)[None, :]) @ steer)
-        delays = lags[np.argmax(corr, axis=1)]
-        delays = delays - np.median(delays)
-    return delays
-
-
-def coherent_mean_spectrum(whitened, centres, delays, before_n, after_n, parts=None):
-    """
-    Return the rfft of the coherent mean of the delay-aligned segments, and its length.
-
-    Segments ``[centre - before_n, centre + after_n)`` (zero outside the signal), each advanced
-    by its fractional delay in the frequency domain, are averaged: band signals of the mean
-    then come from :func:`bearing_health.signal.analytic_band_rfft` on one short spectrum.
-    With ``parts`` (a sequence of index slices or arrays), a list of the means over each part
-    is returned instead of one mean (one FFT serves them all).
-    """
-    size = before_n + after_n
-    shifted = sig.advanced_segment_spectra(whitened, np.asarray(centres) - before_n, size, delays)
-    if parts is None:
-        return shifted.mean(axis=0), size
-    return [shifted[part].mean(axis=0) for part in parts], size
-
-
-class _EntryTrace(NamedTuple):
-    """The high-passed coherent mean that :func:`coherent_entry` reads, and how it was made."""
-
-    y: np.ndarray  # the trace over the ensemble window
-    sigma: float  # its noise deviation
-    mean: np.ndarray  # the coherent mean (whole, with margins)
-    high_pass: np.ndarray  # the high-pass's frequency response (rfft bins)
-    offset: int  # index of the window's first sample in ``mean``
-
-
-def _high_passed_from(trace, index):
-    """Return the trace's share (over its window) of the coherent mean from ``index`` on."""
-    later = trace.mean.copy()
-    later[:trace.offset + max(int(index), 0)] = 0.0
-    n = later.size
-    y = _smooth(sp_fft.irfft(sp_fft.rfft(later) * trace.high_pass, n), 3)
-    return y[trace.offset:trace.offset + trace.y.size]
-
-
-def _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, floor_share):
-    """Return the whitened coherent mean above ``low_hz`` (window ``crop``) and its noise."""
-    # High-pass with a raised-cosine edge from low_hz / 2 to low_hz only (a wide edge would
-    # reshape a long hump).
-    ramp = np.clip(sp_fft.rfftfreq(mean_n, 1.0 / fs_hz) / (0.5 * low_hz) - 1.0, 0.0, 1.0)
-    high_pass = 0.5 - 0.5 * np.cos(math.pi * ramp)
-    y = _smooth(sp_fft.irfft(mean_spec * high_pass, mean_n), 3)[crop]
-    quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
-    # The noise deviation, floored at a small share of the largest excursion before the exit
-    # (a clean record's own slow ripple is no de-stress).
-    sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
-                floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
-    return _EntryTrace(y, sigma, sp_fft.irfft(mean_spec, mean_n), high_pass, crop.start)
-
-
-def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s, level=4.5,
-                   floor_share=0.02, broad_check=True, broad_level=6.0):
-    """
-    Return the de-stress onset (fractional index in ``crop``) in the coherent mean of passes.
-
-    ``mean_spec`` is the rfft (length ``mean_n``) of the coherent mean of the aligned passes
-    (:func:`coherent_mean_spectrum`), ``crop`` the slice of it that is the ensemble window, and
-    the search runs over ``[start, stop)`` of that window, before the exit. After AR
-    pre-whitening the de-stress shows as a hump of one sign lasting about the pivot time
-    ``pivot_s`` (physics.md B: the load falls smoothly from the entry corner): the first
-    excursion beyond ``level`` noise deviations, after the previous pass has rung down, is
-    taken and its leading edge extrapolated to zero. Raises :class:`SignalError` when none
-    stands out. ``low_hz`` removes the slow synchronous wander of the shaft below it.
-    ``broad_check``: when a sustained excursion of the other sign (pivot-long means beyond
-    ``broad_level`` of their own noise) precedes the first excursion within one and a half
-    pivots, that is the de-stress (a long, shallow one under the level, ended by a swing).
-    """
-    pivot_n = max(1, int(round(pivot_s * fs_hz)))
-    trace = _entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n,
-                         floor_share)
-    y, sigma = trace.y, trace.sigma
-    # The previous pass's ring-down: the search starts after the first quiet stretch, two
-    # pivots and half a period of the slowest ringing the band passes (a zero crossing of
-    # that ring-down is no calm).
-    quiet_n = max(8, 2 * pivot_n, int(0.5 * fs_hz / low_hz))
-    calm = np.convolve((np.abs(y[start:stop]) < 3.0 * sigma).astype(float),
-                       np.ones(quiet_n), 'valid') >= quiet_n
-    if not calm.any():
-        raise SignalError('no quiet rolling before the de-stress in the coherent ensemble')
-    start = start + int(np.argmax(calm))
-    if stop - start < 2:
-        raise SignalError('no room for a de-stress before the exit in the coherent ensemble')
-    # The first two samples in a row beyond the level, of one sign.
-    big = np.abs(y[start:stop]) > level * sigma
-    sign = np.sign(y[start:stop])
-    first = start + np.flatnonzero(big[:-1] & big[1:] & (sign[:-1] == sign[1:]))
-    k = _first_own_excursion(trace, first, pivot_n, stop + 1)
-    if k is None:
-        raise SignalError('no de-stress excursion in the coherent ensemble')
-    z = math.copysign(1.0, y[k]) * y
-    if broad_check:
-        # A long, shallow de-stress can stay under the level while the swing of opposite sign
-        # that ends it does not: look for a sustained excursion of the other sign within one
-        # and a half pivots before, in means over a pivot (their noise is sigma / sqrt(pivot)).
-        # (Less what the hump itself spreads ahead through the high-pass: a pre-echo.)
-        span = max(3, pivot_n)
-        lo = max(start, k - int(1.5 * pivot_n) - span)
-        if k - lo > span:
-            before = z[lo:k] - math.copysign(1.0, y[k]) * _high_passed_from(trace, k)[lo:k]
-            sums = np.concatenate(([0.0], np.cumsum(-before)))
-            means = (sums[span:] - sums[:-span]) / span
-            limit = broad_level * sigma * math.sqrt(3.0 / span)
-            if means.size and means.max() > limit:
-                # The strongest such window holds the hump; its peak seeds the edge reading.
-                j = lo + int(np.argmax(means))
-                k, z = j + int(np.argmax(-z[j:j + span])), -z
-    # The hump's first peak, then its leading edge extrapolated to zero through its quarter
-    # and half heights: the load falls from the entry corner with a rate rising linearly
-    # from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset; physics.md A3).
-    peak = k
-    while peak + 1 < stop and z[peak + 1] >= z[peak]:
-        peak += 1
-    edges = []
-    for fraction in (0.25, 0.5):
-        edge_level = fraction * z[peak]
-        j = peak
-        while j > start and z[j - 1] > edge_level:
-            j -= 1
-        edges.append(_crossing(z, j, edge_level) if j > start else float(j))
-    return max(float(start), 2.0 * edges[0] - edges[1])
-
-
-def _first_own_excursion(trace, candidates, pivot_n, exit_at, max_checks=32):
-    """
-    Return the first of ``candidates`` (indices) that is no pre-echo of a later event, or None.
-
-    A candidate is two samples in a row beyond the level of one sign. The zero-phase
-    high-pass spreads a later event with net area (a de-stress step, or an exit of the
-    textbook exp x sin shape) ahead of itself: a candidate is such a pre-echo when what the
-    samples from a pivot after it, or from the exit burst at ``exit_at`` if sooner, put there
-    (the echo) is at least what is left of it, or of the other sign. After a refusal the next
-    sample is skipped (the candidates run in stretches; ``max_checks`` bounds the cost).
-    """
-    refused_until = -1
-    checks = 0
-    for k in candidates:
-        k = int(k)
-        if k < refused_until:
-            continue
-        if checks >= max_checks:
-            return None
-        checks += 1
-        echo = _high_passed_from(trace, max(k + 3, min(k + pivot_n, exit_at)))[k:k + 2]
-        own = trace.y[k:k + 2] - echo
-        if np.all(np.abs(own) > np.abs(echo)) and np.all(own * trace.y[k:k + 2] > 0.0):
-            return k
-        refused_until = k + 2
-    return None
-
-
 def _coherent_entry_of(mean_spec, mean_n, margin_n, size, fs_hz, low_hz, start, stop, pivot_s,
                        opt):
     """Return :func:`coherent_entry` for one coherent mean, or None when none stands out."""
@@ -788,13 +591,13 @@ def _check_fallback_entry(mean_spec, entry_i, coherent_args, stop, opt):
     """
     mean_n, margin_n, size, fs_hz, low_hz, start, last, pivot_s, _ = coherent_args
     pivot_n = max(1, int(round(pivot_s * fs_hz)))
-    trace = _entry_trace(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz, low_hz,
-                         start, stop, pivot_n, opt.coherent_floor_share)
+    trace = entry_trace(mean_spec, mean_n, slice(margin_n, margin_n + size), fs_hz, low_hz,
+                        start, stop, pivot_n, opt.coherent_floor_share)
     e0 = max(int(math.floor(entry_i)), 0)
-    # (An excursion of its own: no pre-echo of the exit, :func:`_first_own_excursion`.)
+    # (An excursion of its own: no pre-echo of the exit, :func:`first_own_excursion`.)
     near = np.flatnonzero(np.abs(trace.y[e0:min(stop, e0 + 2 * pivot_n + 2)])
                           >= opt.coherent_entry_level * trace.sigma)
-    if _first_own_excursion(trace, e0 + near, pivot_n, last + 1) is None:
+    if first_own_excursion(trace, e0 + near, pivot_n, last + 1) is None:
         raise SignalError('no de-stress follows the entry reading before the exit: the '
                           f'entry-to-exit gap is not resolved at {fs_hz:g} Hz (it happens to '
                           'a short spall at high speed, whose events merge, to one outside the '
@@ -955,7 +758,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     smooth_n = max(1, int(round(opt.smooth_s * fs_hz)))
     if impact_envelope is None:
         impact_envelope = sig.squared_envelope_rfft(spectrum, n, fs_hz, impact_band_hz, 0.25)
-    e_hi = _smooth(impact_envelope, smooth_n)
+    e_hi = sig.smooth_hann(impact_envelope, smooth_n)
     # The de-stress lasts about pivot_s: its response lies below ~2 / pivot_s, and below the
     # impact band (physics.md B: step-like, low frequency).
     low_top = opt.low_band_max_hz or min(opt.low_band_cycles / pivot_s, 0.45 * fs_hz)
@@ -972,7 +775,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     timing_band = (max(low_top, centre - 0.5 * width), min(0.5 * fs_hz, centre + 0.5 * width))
     if timing_band[1] - timing_band[0] < 0.5 * width:
         timing_band = (low_top, 0.5 * fs_hz)
-    e_t = _smooth(sig.squared_envelope_rfft(spectrum, n, fs_hz, timing_band, 0.25), smooth_n)
+    e_t = sig.smooth_hann(sig.squared_envelope_rfft(spectrum, n, fs_hz, timing_band, 0.25),
+                          smooth_n)
     e_hi_median = float(np.median(e_hi))
     impacts = locate_impacts(e_hi, fs_hz, period_s, opt.pass_tolerance, e_hi_median)
     if impacts.size < opt.min_passes:

@@ -400,6 +400,21 @@ def squared_envelope(x, fs_hz, band_hz=None):
     return squared_envelope_rfft(sp_fft.rfft(x - x.mean()), x.size, fs_hz, band_hz)
 
 
+def smooth_hann(x, n):
+    """Return ``x`` smoothed by a normalised Hann kernel of ``n`` samples (``x`` if n <= 1)."""
+    if n <= 1:
+        return x
+    kernel = np.hanning(n + 2)[1:-1]
+    return np.convolve(x, kernel / kernel.sum(), mode='same')
+
+
+def rising_crossing(y, i, level):
+    """Fractional index between i - 1 and i where ``y`` rises through ``level``."""
+    if i <= 0 or y[i] == y[i - 1]:
+        return float(i)
+    return float(i - 1) + float(np.clip((level - y[i - 1]) / (y[i] - y[i - 1]), 0.0, 1.0))
+
+
 @functools.lru_cache(maxsize=8)
 def hann_window(n):
     """Return the Hann window of ``n`` samples (cached, read-only: windows repeat per window)."""

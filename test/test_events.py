@@ -1,5 +1,6 @@
 """Tests of bearing_health.events on physics-built synthetic spall signals."""
 
+from bearing_health import coherent_mean
 from bearing_health import events as ev
 from bearing_health.errors import SignalError
 from estimator_synthetic import spall_signal
@@ -61,7 +62,7 @@ def test_fractional_delays_recover_sub_sample_shifts():
     for c, d in zip(centres, true):
         x += _ringing(x.size, c + d)
     x += rng.normal(0.0, 0.05, x.size)
-    delays = ev.fractional_delays(x, centres, 16, 48)
+    delays = coherent_mean.fractional_delays(x, centres, 16, 48)
     # Delays are relative (median 0): compare after removing the median of the truth.
     assert np.max(np.abs(delays - (true - np.median(true)))) < 0.15
 
@@ -91,8 +92,8 @@ def test_coherent_entry_reads_the_de_stress_onset(pivot_n):
     # As the estimator calls it: high-pass edge at the entry band's lower edge, 0.05 x
     # (2 / pivot).
     spec, size = _hump_ensemble(400.3, pivot_n)
-    entry = ev.coherent_entry(spec, size, slice(0, size), FS, 0.1 * FS / pivot_n, 0,
-                              400 + 3 * pivot_n, pivot_n / FS)
+    entry = coherent_mean.coherent_entry(spec, size, slice(0, size), FS, 0.1 * FS / pivot_n,
+                                         0, 400 + 3 * pivot_n, pivot_n / FS)
     assert entry == pytest.approx(400.3, abs=1.0)
 
 
@@ -100,11 +101,11 @@ def test_coherent_entry_ignores_a_clean_ripple_and_refuses_without_a_hump():
     # A noise-free record's own small ripple is no de-stress (the noise floor is floored at a
     # share of the largest excursion).
     spec, size = _hump_ensemble(400.0, 10, noise=0.0, ripple=0.005)
-    entry = ev.coherent_entry(spec, size, slice(0, size), FS, 200.0, 0, 410, 10 / FS)
+    entry = coherent_mean.coherent_entry(spec, size, slice(0, size), FS, 200.0, 0, 410, 10 / FS)
     assert entry == pytest.approx(400.0, abs=1.0)
     flat = np.fft.rfft(np.random.default_rng(1).normal(0.0, 1.0, 600))
     with pytest.raises(SignalError):
-        ev.coherent_entry(flat, 600, slice(0, 600), FS, 200.0, 0, 410, 10 / FS)
+        coherent_mean.coherent_entry(flat, 600, slice(0, 600), FS, 200.0, 0, 410, 10 / FS)
 
 
 def test_coherent_entry_finds_a_shallow_long_de_stress_before_its_swing():
@@ -119,9 +120,9 @@ def test_coherent_entry_finds_a_shallow_long_de_stress_before_its_swing():
     args = (spec, i.size, slice(0, i.size), FS, 0.1 * FS / pivot_n, 0, 400 + 3 * pivot_n,
             pivot_n / FS)
     # (The hump peaks at ~3.5 noise deviations: its edge is read to about a quarter pivot.)
-    assert ev.coherent_entry(*args) == pytest.approx(400.0, abs=0.25 * pivot_n)
+    assert coherent_mean.coherent_entry(*args) == pytest.approx(400.0, abs=0.25 * pivot_n)
     # Without the check, the swing would be taken for the entry.
-    assert ev.coherent_entry(*args, broad_check=False) > 400.0 + 0.8 * pivot_n
+    assert coherent_mean.coherent_entry(*args, broad_check=False) > 400.0 + 0.8 * pivot_n
 
 
 def test_arrivals_split_at_valleys_under_the_level_or_half_the_peak():
