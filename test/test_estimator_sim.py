@@ -9,7 +9,7 @@ the entry-to-first-exit-contact angle is a large fraction of the defect angle).
 import itertools
 import math
 
-from bearing_health.bearing import preset
+from bearing_health.bearing import cage_speed_rad_s, preset
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.estimator import estimate_recording
 from bearing_health.recording import Recording
@@ -255,6 +255,26 @@ def test_a_spall_longer_than_one_spacing_is_sized_unaliased(seed):
     assert est.defect_size_mm == pytest.approx(length_m * 1e3, rel=0.1)
     assert abs(est.defect_size_mm - length_m * 1e3) < 2.0 * est.uncertainty_mm
     assert est.level == 'ERROR'
+
+
+@pytest.mark.parametrize('rpm, load_n', [(1800.0, 500.0), (1200.0, 500.0)])
+def test_a_long_spalls_entry_seen_only_on_the_next_exit_is_timed(rpm, load_n):
+    # 20 mm (1.2 spacings): no entry stands out aligned on the own exit (the next element's
+    # entry is smeared there by two elements' jitter); aligned on the next exit one does, and
+    # that window coheres better, short of the vote's margins. It was not sized; now the
+    # aliased gap is timed, and its reading as a longer spall is the true length.
+    rec = _simulate(20.0, rpm, load_n, seed=1)
+    res = estimate_recording(rec)
+    assert np.isfinite(res.defect_size_mm), res.message
+    entries, exits = (np.sort(rec.truth[k]) for k in ('entry_times_s', 'exit_times_s'))
+    true_gap_s = np.median(exits[1:] - entries[np.searchsorted(entries, exits[1:]) - 1])
+    true_gap_deg = np.degrees(true_gap_s * cage_speed_rad_s(preset('6205'), rpm / 60.0))
+    assert res.entry_exit_angle_deg == pytest.approx(true_gap_deg, rel=0.1)
+    out = res.to_dict()
+    longer_mm = (out['defect_size_mm'] if out['beyond_one_spacing']
+                 else out['defect_size_mm_corrected_long'])
+    assert longer_mm == pytest.approx(20.0, rel=0.05), res.message
+    assert res.level == 'ERROR'  # (either reading is a large spall)
 
 
 def test_the_rest_window_burst_is_not_read_on_a_few_passes():
