@@ -61,17 +61,6 @@ def _estimate_dict(estimate):
                          'must be an Estimate (with .to_dict()) or its dict')
 
 
-def _field(estimate, summary, *names, default=None):
-    """Return the first attribute of ``estimate`` or key of ``summary`` among ``names``."""
-    for name in names:
-        value = getattr(estimate, name, None) if not isinstance(estimate, dict) else None
-        if value is None:
-            value = summary.get(name)
-        if value is not None:
-            return value
-    return default
-
-
 def _array(value):
     if value is None:
         return np.zeros(0)
@@ -109,16 +98,16 @@ def _evidence_dict(estimate):
     return {k: getattr(evidence, k) for k in dir(evidence) if not k.startswith('_')}
 
 
-def estimator_evidence(recording, estimate, summary=None):
+def estimator_evidence(recording, estimate, summary=None, bearing=None):
     """
     Return the arrays behind the estimate: per-pass events, processed signals, spectrum.
 
     When the estimate carries them (``estimate.evidence`` with ``entry_times_s``,
-    ``exit_times_s``, ``whitened``...) they are used as they are. Otherwise the estimator's
-    own steps are replayed with the estimate's parameters (same functions, same inputs, same
-    order: ``signal.check_signal``, the ``max_analysis_s`` cut, ``signal.whiten``,
-    ``events.detect_events`` at the located BPFO), and ``consistent`` says whether the replay
-    reproduces the estimate's ``passes_used`` and gap (the report shows it).
+    ``exit_times_s``, ``whitened``...) they are used as they are. Otherwise (its JSON dict,
+    say) the estimate is made again on the recording at its shaft speed and load, on
+    ``bearing`` (:func:`bearing_health.estimator.estimate_recording`: one pipeline), and
+    ``consistent`` says whether that reproduces its ``passes_used`` and gap (the report shows
+    it).
 
     Returns
     -------
@@ -129,33 +118,34 @@ def estimator_evidence(recording, estimate, summary=None):
 
     """
     from bearing_health import estimator
-    from bearing_health import events as bh_events
     summary = _estimate_dict(estimate) if summary is None else summary
     own = _evidence_dict(estimate)
+    source, consistent = 'estimate', True
+    sized = summary.get('fault_type') == 'outer_race' and (summary.get('passes_used') or 0) > 0
+    if not own:
+        source = 'replayed'
+        if sized:
+            again = estimator.estimate_recording(
+                recording, bearing=bearing, shaft_hz=finite_or_none(summary.get('shaft_hz')),
+                load_n=finite_or_none(summary.get('load_n')))
+            own = _evidence_dict(again)
+            gap_ms, again_ms = (finite_or_none(d.get('gap_ms'))
+                                for d in (summary, again.to_dict()))
+            consistent = again.passes_used == summary.get('passes_used') and (
+                gap_ms is None or (again_ms is not None
+                                   and abs(again_ms - gap_ms) <= 1e-9 + 1e-6 * abs(gap_ms)))
     fs = float(recording.fs_hz)
     x = bh_signal.check_signal(recording.signal, fs)
-    max_n = int(estimator.EstimatorOptions().max_analysis_s * fs)
-    x = x[:max_n]
-    out = {'x': x, 'source': 'estimate' if own else 'replayed', 'consistent': True}
+    x = x[:int(estimator.EstimatorOptions().max_analysis_s * fs)]
     whitened = own.get('whitened')
     if whitened is None:
         whitened, _ = bh_signal.whiten(x)
-    out['whitened'] = np.asarray(whitened, dtype=np.float64)
-    out['impact_band_hz'] = own.get('impact_band_hz') or summary.get('impact_band_hz')
-    out['spectrum_band_hz'] = own.get('spectrum_band_hz') or summary.get('kurtogram_band_hz')
-    out['entry_times_s'] = _array(own.get('entry_times_s'))
-    out['exit_times_s'] = _array(own.get('exit_times_s'))
-    bpfo = finite_or_none(summary.get('bpfo_hz'))
-    sized = summary.get('fault_type') == 'outer_race' and (summary.get('passes_used') or 0) > 0
-    if not own and sized and bpfo:
-        events = bh_events.detect_events(x, fs, 1.0 / bpfo, whitened=out['whitened'])
-        out['entry_times_s'] = np.asarray(events.entry_times_s, dtype=np.float64)
-        out['exit_times_s'] = np.asarray(events.exit_times_s, dtype=np.float64)
-        out['impact_band_hz'] = list(events.impact_band_hz)
-        gap_ms = finite_or_none(summary.get('gap_ms'))
-        out['consistent'] = (events.passes_used == summary.get('passes_used') and (
-            gap_ms is None or abs(events.gap_s * 1e3 - gap_ms) <= 1e-9 + 1e-6 * abs(gap_ms)))
-    return out
+    return {'x': x, 'source': source, 'consistent': consistent,
+            'whitened': np.asarray(whitened, dtype=np.float64),
+            'impact_band_hz': own.get('impact_band_hz') or summary.get('impact_band_hz'),
+            'spectrum_band_hz': own.get('spectrum_band_hz') or summary.get('kurtogram_band_hz'),
+            'entry_times_s': _array(own.get('entry_times_s')),
+            'exit_times_s': _array(own.get('exit_times_s'))}
 
 
 def _spectrum_of_estimate(evidence, summary, bearing, fs_hz):
@@ -363,7 +353,7 @@ def build_report_data(recording, estimate, bearing=None, shaft_hz=None, load_n=N
            'rms': float(np.sqrt(np.mean(x * x))) if x.size else 0.0}
 
     # Events: the estimator's per-pass times, seconds from the first sample.
-    evidence = estimator_evidence(recording, estimate, summary)
+    evidence = estimator_evidence(recording, estimate, summary, bearing)
     entry_all = evidence['entry_times_s']
     exit_s = evidence['exit_times_s']
     entry_s = entry_all[np.isfinite(entry_all)]

@@ -2,6 +2,7 @@
 
 import base64
 import io
+import json
 from pathlib import Path
 import re
 
@@ -161,6 +162,18 @@ def test_an_undecided_spacing_is_not_drawn_as_shorter(simulated):
     report._draw_spacing_ruler(ax, size, data.get('truth'))
     assert ax.get_title(loc='left').startswith('aliasing: undecided, within one spacing')
     pyplot.close(figure)
+
+
+def test_an_estimate_read_back_as_its_dict_is_replayed_by_the_estimator(simulated):
+    # A JSON dict carries no arrays: the estimate is made again (one pipeline, the same
+    # speed and load) and matches the events the estimate itself had.
+    recording, estimate, _ = simulated
+    summary = json.loads(json.dumps(estimate.to_dict()))
+    evidence = report.estimator_evidence(recording, summary, bearing=preset('6205'))
+    assert evidence['source'] == 'replayed' and evidence['consistent']
+    np.testing.assert_allclose(evidence['exit_times_s'], estimate.evidence['exit_times_s'])
+    summary['passes_used'] += 1  # an estimate the recording does not give
+    assert not report.estimator_evidence(recording, summary)['consistent']
 
 
 def test_minmax_decimation_keeps_the_extremes():
