@@ -44,6 +44,10 @@ ENTRY_ONSET_SAMPLES = 1.5
 # How much more than the detection threshold (dB) a comb found only off the given speed must
 # stand out to warn of a wrong speed: the wider search has ~3 x the chances of a false line.
 OFF_SPEED_MARGIN_DB = 6.0
+# ... and by how much it must beat the best family within the tolerance: 6 dB left 3 wrong
+# fault types in 1 s CWRU windows with the speed given 2-4 % off, 3 dB none (and one of the
+# 72 textbook one-race ball faults at the right speed warns of the speed instead).
+OFF_SPEED_BEATS_DB = 3.0
 # Lines at odd multiples of half BPFO within this of the BPFO family's own score (dB) say the
 # shaft turns at half the given speed (simulated: -1.6..+1.3 dB then, -23 dB at the right speed;
 # the CWRU outer-race records -29 dB).
@@ -287,16 +291,18 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                   rel_db=rel_db)
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
-    if decision.fault_type == det.NONE and opt.off_speed_tolerance > opt.speed_tolerance:
+    if opt.off_speed_tolerance > opt.speed_tolerance:
         known = tuple(f for f, _ in decision.synchronous)
         off = max((_detect(spectrum_b, bearing, shaft_hz, opt.off_speed_tolerance,
                            opt.detection_threshold_db + OFF_SPEED_MARGIN_DB, known)
                    for _, _, spectrum_b in decisions), key=_best_score)
-        if off.fault_type != det.NONE:
-            return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result)
-        drift = _speed_drift(whitened, fs, kurt.band_hz, bearing, shaft_hz, max_env_hz, opt)
-        if drift is not None:
-            return _varying_speed(drift, shaft_hz, notes, result)
+        if _off_speed_fits_better(off, decision, opt.speed_tolerance):
+            return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result, decision)
+        if decision.fault_type == det.NONE:
+            drift = _speed_drift(whitened, fs, kurt.band_hz, bearing, shaft_hz, max_env_hz,
+                                 opt)
+            if drift is not None:
+                return _varying_speed(drift, shaft_hz, notes, result)
     if decision.fault_type != det.OUTER_RACE:
         result.fault_detected = decision.fault_type != det.NONE
         if decision.fault_type == det.NONE:
@@ -538,23 +544,46 @@ def _best_score(detection):
     return max(score.score_db for score in detection.scores.values())
 
 
-def _off_speed(found, shaft_hz, tolerance, notes, result):
+def _off_speed_fits_better(off, decision, tolerance):
+    """
+    Tell whether the wider search's comb beats the reading within the speed tolerance.
+
+    It must lie beyond ``tolerance`` and stand :data:`OFF_SPEED_MARGIN_DB` over the detection
+    threshold (``off`` was searched so), and :data:`OFF_SPEED_BEATS_DB` over the best family
+    score within tolerance when one was found there: on the CWRU 0.021 in outer-race record
+    the 1.5 x BPFO line reads inner race 19 dB at 2 % under the true speed, where its own
+    comb 2 % off scores 27 dB.
+    """
+    if off.fault_type == det.NONE or abs(off.scale - 1.0) <= tolerance:
+        return False
+    if decision.fault_type == det.NONE:
+        return True
+    return _best_score(off) >= _best_score(decision) + OFF_SPEED_BEATS_DB
+
+
+def _off_speed(found, shaft_hz, tolerance, notes, result, within=None):
     """
     Warn of a clear fault comb found only beyond the speed tolerance: the speed looks wrong.
 
-    Nothing stands out within +-``tolerance`` of the kinematic lines at the given speed, but
-    one family does, by :data:`OFF_SPEED_MARGIN_DB` more than the detection threshold, in the
-    wider search (a nameplate speed under a load that slows the machine, or a large slip):
-    silence would hide a fault. Neither the fault type nor a size is given, as a wrong speed
-    also moves the other families (:func:`_wrong_speed`); the level is WARN.
+    Nothing stands out within +-``tolerance`` of the kinematic lines at the given speed, or
+    only a reading ``within`` (a Detection) that the wider search's comb beats
+    (:func:`_off_speed_fits_better`): a nameplate speed under a
+    load that slows the machine, or a large slip. Silence would hide a fault, and the weaker
+    reading would name the wrong one. Neither the fault type nor a size is given, as a wrong
+    speed also moves the other families (:func:`_wrong_speed`); the level is WARN.
     """
     fit_rpm = 60.0 * shaft_hz * found.scale
     speed_check = {
         'fitting_fault_type': found.fault_type, 'fitting_shaft_hz': shaft_hz * found.scale,
         'fitting_rpm': fit_rpm, 'line_hz': found.fundamental_hz,
         'family_score_db': found.scores[found.fault_type].score_db}
-    note = (f'no fault line within +-{100 * tolerance:.1f} % of the kinematic frequencies '
-            f'at the given {60.0 * shaft_hz:.0f} rpm, but a '
+    weaker = ''
+    if within is not None and within.fault_type != det.NONE:
+        weaker = (f' (only a weaker {within.fault_type.replace("_", " ")} reading, '
+                  f'{_best_score(within):.0f} dB against {_best_score(found):.0f} dB)')
+        speed_check['within_tolerance_fault_type'] = within.fault_type
+    note = (f'no clear fault line within +-{100 * tolerance:.1f} % of the kinematic '
+            f'frequencies at the given {60.0 * shaft_hz:.0f} rpm{weaker}, but a '
             f'{found.fault_type.replace("_", " ")} comb stands out at '
             f'{found.fundamental_hz:.2f} Hz, {100 * (found.scale - 1):+.1f} % off: the '
             f'speed looks wrong (that fault at {fit_rpm:.0f} rpm fits); check the given '

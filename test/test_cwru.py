@@ -78,3 +78,20 @@ def test_first_three_seconds_agree_on_the_order(results):
                                          max_analysis_s=3.0, decide_aliasing=False)
     assert (sizes['1797_OR@6_21_DE48.npz'].defect_size_mm
             > sizes['1797_OR@6_7_DE48.npz'].defect_size_mm)
+
+
+@pytest.mark.parametrize('name', [n for n, (_, _, fault) in RECORDS.items() if fault != 'none'])
+@pytest.mark.parametrize('speed_error', [-0.035, -0.02, 0.02, 0.04])
+def test_a_given_speed_a_few_percent_off_names_no_wrong_fault(name, speed_error):
+    # A nameplate speed on a loaded motor: the true comb 2-4 % off beats the weaker family
+    # that falls within the tolerance (the 0.021 in record's 1.5 x BPFO line read inner race
+    # at 2 % low). Either the right fault or "the speed looks wrong", never another fault.
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    rpm, fs, fault = RECORDS[name]
+    rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
+    res = estimate_recording(rec, bearing=preset('6205'), max_analysis_s=3.0,
+                             shaft_hz=rpm * (1.0 + speed_error) / 60.0, decide_aliasing=False)
+    assert res.fault_type in (fault, 'none'), res.message
+    if res.fault_type == 'none':
+        assert res.level == 'WARN' and 'speed looks wrong' in res.message, res.message
