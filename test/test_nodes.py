@@ -435,6 +435,39 @@ def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
         assert status.level == ERROR and 'estimator failed: boom' in status.message
 
 
+@pytest.mark.ros
+def test_estimator_thread_outlives_a_failure_outside_the_estimate(context, monkeypatch):
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes import defect_estimator as module
+    with in_process(module.DefectEstimator, context, window_s=0.1, period_s=0.05) as node:
+        calls = []
+        original = node._take_window
+
+        def take_window_once_failing():
+            calls.append(1)
+            if len(calls) == 1:
+                raise RuntimeError('window broke')
+            return original()
+        monkeypatch.setattr(node, '_take_window', take_window_once_failing)
+        deadline = time.monotonic() + 30.0
+        while node.monitor.estimate is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert node.monitor.estimate['level'] == 'ERROR'
+        assert 'estimator failed: window broke' in node.monitor.estimate['message']
+        # The thread goes on: it asks for windows again, and estimates the next one.
+        assert node.set_parameters([Parameter('period_s', value=0.05)])[0].successful
+        for sequence in range(4):
+            node._on_chunk(chunks.encode_chunk(np.random.default_rng(sequence).normal(size=2048),
+                                               FS, start_time_ns=round(sequence * 2048e9 / FS),
+                                               sequence=sequence, shaft_hz=30.0,
+                                               types=_message_types()))
+        while 'window broke' in node.monitor.estimate.get('message', '') and \
+                time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert node._worker.is_alive() and len(calls) > 1
+        assert 'window broke' not in node.monitor.estimate['message']
+
+
 def _message_types():
     import std_msgs.msg
     return std_msgs.msg
@@ -536,6 +569,22 @@ def test_relay_of_a_bag_topic_with_two_sensors_takes_the_one_chosen(context, tmp
     with in_process(VibrationSource, context, mode='relay', input_path=str(path),
                     bag_sensor_id=1) as node:
         np.testing.assert_array_equal(node.recording.signal, one)
+
+
+@pytest.mark.ros
+def test_a_looping_relay_wraps_a_recording_shorter_than_a_chunk(context, tmp_path):
+    from bearing_health.nodes.vibration_source import VibrationSource
+    path = tmp_path / 'short.npz'
+    np.savez(path, signal=np.arange(1000.0), fs_hz=FS)
+    with in_process(VibrationSource, context, mode='relay', input_path=str(path), loop=True,
+                    chunk_samples=4096) as node:
+        first, _, _ = node._next_samples(4096)
+        second, _, _ = node._next_samples(4096)
+    # Full chunks, each sample the next of the looped recording (it had come out 2000 long
+    # and then restarted out of phase, stamped as continuous).
+    # (The node's timer may have sent chunks already: count from where these start.)
+    np.testing.assert_array_equal(np.concatenate((first, second)),
+                                  (first[0] + np.arange(8192)) % 1000)
 
 
 @pytest.mark.ros

@@ -226,7 +226,10 @@ class DefectEstimator(Node):
             return recording, info
 
     def _estimate_loop(self):
-        warm_up(estimate_recording, self.bearing)
+        try:
+            warm_up(estimate_recording, self.bearing)
+        except Exception as error:  # noqa: B902 - a failed warm-up costs only the first window
+            self.get_logger().warning(f'estimator warm-up failed: {error}')
         last = time.monotonic()
         while not self._stop.is_set():
             # (short waits: a period changed at runtime applies at once, not after the old one)
@@ -235,27 +238,40 @@ class DefectEstimator(Node):
             if time.monotonic() < last + self.period_s:
                 continue
             last = max(last + self.period_s, time.monotonic() - self.period_s)
-            taken = self._take_window()
-            if taken is None:
-                continue
-            recording, info = taken
-            started = time.perf_counter()
             try:
-                result = estimate_recording(recording, bearing=recording.bearing,
-                                            shaft_hz=recording.shaft_hz,
-                                            load_n=recording.load_n).to_dict()
-            except Exception as error:  # noqa: B902 - report, never die
-                # (ERROR: a window that could not be analysed is no healthy bearing)
-                result = {'fault_detected': False, 'level': LEVEL_ERROR,
-                          'message': f'estimator failed: {error}'}
-                self.get_logger().error(result['message'])
-            info['estimate_time_ms'] = (time.perf_counter() - started) * 1e3
-            with self._lock:
-                self.monitor.estimate_ready(result, time.monotonic(), info)
-            self._publish_estimate(result, info)
-            if time.monotonic() - self._last_estimate_diag_s >= 0.5 * self._diag_period:
-                self._last_estimate_diag_s = time.monotonic()
-                self.publish_diagnostics()
+                self._estimate_next_window()
+            except Exception as error:  # noqa: B902 - the thread outlives any one window
+                result = self._failed(error)
+                with self._lock:
+                    self.monitor.estimate_ready(result, time.monotonic())
+
+    def _failed(self, error):
+        """Log ``error`` and return its result: ERROR, as an unanalysed window is no health."""
+        result = {'fault_detected': False, 'level': LEVEL_ERROR,
+                  'message': f'estimator failed: {error}'}
+        self.get_logger().error(result['message'])
+        return result
+
+    def _estimate_next_window(self):
+        """Estimate on the newest full window, if any, and publish the result."""
+        taken = self._take_window()
+        if taken is None:
+            return
+        recording, info = taken
+        started = time.perf_counter()
+        try:
+            result = estimate_recording(recording, bearing=recording.bearing,
+                                        shaft_hz=recording.shaft_hz,
+                                        load_n=recording.load_n).to_dict()
+        except Exception as error:  # noqa: B902 - report, never die
+            result = self._failed(error)
+        info['estimate_time_ms'] = (time.perf_counter() - started) * 1e3
+        with self._lock:
+            self.monitor.estimate_ready(result, time.monotonic(), info)
+        self._publish_estimate(result, info)
+        if time.monotonic() - self._last_estimate_diag_s >= 0.5 * self._diag_period:
+            self._last_estimate_diag_s = time.monotonic()
+            self.publish_diagnostics()
 
     def _publish_estimate(self, result, info):
         level = diagnostics.classify(result, self.thresholds)[0]

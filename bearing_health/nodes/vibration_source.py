@@ -185,13 +185,13 @@ class VibrationSource(Node):
             signal = self.recording.signal
             if not self.loop and self._relay_position >= signal.size:
                 return None
-            start = self._relay_position % signal.size
-            self._relay_position += count
-            stop = min(start + count, signal.size)
-            samples = signal[start:stop]
-            if self.loop and samples.size < count:
-                extra = signal[:count - samples.size]
-                samples = np.concatenate((samples, extra))
+            start = self._relay_position
+            if self.loop:  # (wraps as often as a chunk longer than the recording needs)
+                samples = signal[(start + np.arange(count)) % signal.size]
+                self._relay_position = (start + count) % signal.size
+            else:
+                samples = signal[start:start + count]
+                self._relay_position = start + count
             # (the overrides are read per chunk: a change at runtime applies at once)
             shaft_hz = (self.relay_shaft_rpm / 60.0 if self.relay_shaft_rpm > 0
                         else self.recording.shaft_hz)
