@@ -56,7 +56,7 @@ decides only when the longer hypothesis predicts at least ``MIN_LONG_SHORT_SHIFT
 the shorter's shift (the 6205: 1.55-1.7). Closely spaced predictions (the nu209 roller,
 about 0.86 / 0.82, 1.33 x) therefore decide only from the rest-window burst. The two
 readings must not lean to opposite sides; the linear-prediction reading counts only when its
-mode is the spectral peak of the long windows (within 8 %).
+mode is the spectral peak of the long windows (within 5 %).
 
 4. **Which exit the entry keeps time with** (physics.md A4, slip as each element's own
    jitter; :mod:`bearing_health.element_jitter`). Averaged over passes aligned on the exit

@@ -474,6 +474,20 @@ def _message_types():
 
 
 @pytest.mark.ros
+def test_a_bearing_changed_at_runtime_renames_a_status_named_after_it(context):
+    from rclpy.parameter import Parameter
+    from bearing_health.nodes.defect_estimator import DefectEstimator
+    with in_process(DefectEstimator, context) as node:
+        assert node.set_parameters([Parameter('bearing', value='6203')])[0].successful
+        status = node.current_status()
+        assert status.name.endswith(': 6203') and '6203' in status.hardware_id
+    with in_process(DefectEstimator, context, bearing_id='motor3_de', hardware_id='M3') as node:
+        assert node.set_parameters([Parameter('bearing', value='6203')])[0].successful
+        status = node.current_status()
+        assert status.name.endswith(': motor3_de') and status.hardware_id == 'M3'
+
+
+@pytest.mark.ros
 def test_estimator_node_monitors_a_bearing_that_is_no_preset(context):
     from rclpy.parameter import Parameter
     from bearing_health.nodes.defect_estimator import DefectEstimator

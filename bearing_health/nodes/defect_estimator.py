@@ -93,16 +93,12 @@ class DefectEstimator(Node):
         self.sensor_id = declare(self, 'sensor_id', -1,
                                  'only chunks of this sensor id (-1 = any)', -1, 1 << 30)
         self.thresholds = DiagnosticThresholds(warn, error, stale, hold)
-        namespace = self.get_namespace()
-        self.bearing_id = bearing_id or self._bearing_key
-        self.hardware_id = hardware_id or f'{self.bearing.name} @ {namespace}'
-        self.status_name = diagnostics.status_name(
-            self.get_fully_qualified_name().lstrip('/'), self.bearing_id)
+        self._given_ids = (bearing_id, hardware_id)
         self._lock = threading.Lock()
         self._publish_lock = threading.Lock()
         self.assembler = ChunkAssembler(window_samples=1, reorder_depth=reorder)
-        self.monitor = BearingMonitor(self.status_name, self.hardware_id, self.thresholds,
-                                      time.monotonic())
+        self.monitor = BearingMonitor('', '', self.thresholds, time.monotonic())
+        self._name_the_status()
         self.ignored_other_sensor = 0
         self._new_data = False
         self._last_level = None
@@ -128,6 +124,15 @@ class DefectEstimator(Node):
             f'{self.subscription.topic_name}: window {self.window_s:g} s, every '
             f'{self.period_s:g} s, WARN >= {warn:g} mm, ERROR >= {error:g} mm, STALE after '
             f'{stale:g} s')
+
+    def _name_the_status(self):
+        """Name the status after ``bearing_id`` / ``hardware_id``, or the bearing monitored."""
+        bearing_id, hardware_id = self._given_ids
+        self.bearing_id = bearing_id or self._bearing_key
+        self.hardware_id = hardware_id or f'{self.bearing.name} @ {self.get_namespace()}'
+        self.status_name = diagnostics.status_name(
+            self.get_fully_qualified_name().lstrip('/'), self.bearing_id)
+        self.monitor.name, self.monitor.hardware_id = self.status_name, self.hardware_id
 
     # -- parameters ---------------------------------------------------------------------
     def _bearing_for(self, key):
@@ -158,9 +163,10 @@ class DefectEstimator(Node):
         with self._lock:
             self.thresholds = thresholds
             self.monitor.thresholds = thresholds
-            if 'bearing' in values:
+            if 'bearing' in values:  # (a status named after the bearing follows it)
                 self._bearing_key = values['bearing']
                 self.bearing = monitored
+                self._name_the_status()
             self.window_s = window
             self.min_window_s = min_window
             self.period_s = values.get('period_s', self.period_s)
