@@ -19,7 +19,6 @@ ELEMENT_KINDS = (BALL, CYLINDRICAL_ROLLER)
 STEEL_YOUNGS_MODULUS_PA = 208e9
 STEEL_POISSON_RATIO = 0.3
 STEEL_DENSITY_KG_PER_M3 = 7800.0
-INCH_M = 0.0254
 
 
 @dataclass(frozen=True)
@@ -128,11 +127,6 @@ class BearingGeometry:
         return 0.5 * (self.pitch_diameter_m + self.element_diameter_m)
 
     @property
-    def inner_race_radius_m(self):
-        """Radius of the inner-raceway contact circle (dm - d) / 2, metres."""
-        return 0.5 * (self.pitch_diameter_m - self.element_diameter_m)
-
-    @property
     def element_mass_kg(self):
         """Mass of one rolling element, kilograms (sphere or solid cylinder)."""
         r = self.element_radius_m
@@ -146,14 +140,6 @@ class BearingGeometry:
     def load_exponent(self):
         """Hertz load-deflection exponent n: 1.5 point contact, 10/9 line contact."""
         return 1.5 if self.kind == BALL else 10.0 / 9.0
-
-    def arc_length_to_angle_rad(self, length_m):
-        """Convert an arc length on the outer raceway (metres) to an angle (radians)."""
-        return length_m / self.outer_race_radius_m
-
-    def angle_to_arc_length_m(self, angle_rad):
-        """Convert an angle on the outer raceway (radians) to an arc length (metres)."""
-        return angle_rad * self.outer_race_radius_m
 
     def with_clearance(self, radial_clearance_m):
         """Return a copy with another radial internal clearance (metres)."""

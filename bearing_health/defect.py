@@ -277,9 +277,6 @@ def segment_contact(rho, r, theta, a_theta, a_rad, b_theta, b_rad):
         b_rad * math.cos(b_theta - theta), b_rad * math.sin(b_theta - theta))
 
 
-_segment_contact = segment_contact  # former private name
-
-
 @numba.njit(cache=True, inline='always')
 def _interp(x, xp, fp):
     """Return ``np.interp(x, xp, fp)`` for a scalar (same formula, no array set-up)."""

@@ -25,7 +25,6 @@ OUTER_RACE = 'outer_race'
 INNER_RACE = 'inner_race'
 BALL = 'ball'
 NONE = 'none'
-FAULT_TYPES = (OUTER_RACE, INNER_RACE, BALL, NONE)
 
 DETECTION_THRESHOLD_DB = 6.0
 # A shaft-synchronous comb is present when the median of its line heights over the orders up
@@ -540,31 +539,6 @@ def check_speed(freqs_hz, amplitude, bearing, shaft_hz, detection, speed_toleran
             and r.sideband_db - r.median_db >= SIDEBAND_CONTRAST_DB
             and r.sideband_db - r.given_db >= SIDEBAND_OVER_GIVEN_DB]
     return max(fits, key=lambda r: r.sideband_db) if fits else None
-
-
-def refine_frequency(freqs_hz, amplitude, f0_hz, n_harmonics=4, tolerance=0.005):
-    """
-    Refine a comb fundamental (hertz) by maximising the summed amplitude of its harmonics.
-
-    Uses parabolic interpolation of the harmonic-sum curve; useful for the cage speed that the
-    event timing converts with.
-    """
-    freqs = np.asarray(freqs_hz, dtype=np.float64)
-    amp = np.asarray(amplitude, dtype=np.float64)
-    df = freqs[1] - freqs[0]
-    n = int(max(1, min(n_harmonics, freqs[-1] // (f0_hz * (1 + tolerance)))))
-    cand = np.linspace(f0_hz * (1 - tolerance), f0_hz * (1 + tolerance),
-                       max(5, int(2 * tolerance * f0_hz * n / (0.1 * df)) + 1))
-    total = np.zeros(cand.size)
-    for k in range(1, n + 1):
-        total += np.interp(k * cand, freqs, amp) / k
-    i = int(np.argmax(total))
-    if 0 < i < cand.size - 1:
-        a, b, c = total[i - 1], total[i], total[i + 1]
-        denom = a - 2 * b + c
-        shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
-        return float(cand[i] + shift * (cand[1] - cand[0]))
-    return float(cand[i])
 
 
 def strongest_comb(freqs_hz, amplitude, low_hz, high_hz, n_harmonics=4):

@@ -80,10 +80,15 @@ class EstimatorOptions:
     ``decide_aliasing``: run the one-spacing decision (:mod:`bearing_health.aliasing`).
     ``exit_delay``: take the Hertzian impact time of the first corner touch off the gap for
     the corrected size (:func:`bearing_health.sizing.exit_burst_delay_s`).
-    ``off_speed_tolerance``: when nothing stands out within ``speed_tolerance``, the fault
-    lines are searched again this far off, and a clear comb there warns that the given speed
-    looks wrong (:func:`_off_speed`; 0: no second search; 8 % covers a 51.2 kHz record read
-    at 48 kHz, -6.3 %).
+    ``off_speed_tolerance``: the fault lines are searched again this far off the given speed,
+    and a clear comb there that beats what stands out within ``speed_tolerance`` warns that
+    the given speed looks wrong (:func:`_off_speed_fits_better`; 0: no second search; 8 %
+    covers a 51.2 kHz record read at 48 kHz, -6.3 %).
+    ``min_passes``: fewest element passes the events are read on.
+    ``detection_threshold_db``: mean comb height over the background that counts as a fault.
+    ``default_load_n``: radial load assumed when neither the call nor the recording gives one
+    (said in the message).
+    ``size_events``: read the events and size an outer-race defect (False: detection only).
     """
 
     speed_tolerance: float = 0.015

@@ -132,14 +132,10 @@ class PassEvents:
         Aggregate entry-to-exit time, seconds (from the exit-aligned ensemble).
     gap_spread_s : float
         Robust spread (1.4826 MAD) of the per-pass gaps, seconds.
-    ensemble_gap_s : float
-        The gap read from the ensemble averages, seconds.
     period_s : float
         Median pass period, seconds.
     impact_band_hz, entry_band_hz : tuple
         Bands of the exit and entry envelopes, hertz.
-    exit_strength, entry_strength : numpy.ndarray
-        Per-pass peak squared-envelope values (impact band / entry band).
     passes_expected : int
         Number of passes the recording should contain at the pass period.
     diagnostics : dict
@@ -154,12 +150,9 @@ class PassEvents:
     entry_times_s: np.ndarray
     gap_s: float
     gap_spread_s: float
-    ensemble_gap_s: float
     period_s: float
     impact_band_hz: tuple
     entry_band_hz: tuple
-    exit_strength: np.ndarray
-    entry_strength: np.ndarray
     passes_expected: int
     diagnostics: dict = field(default_factory=dict)
     floor_landing_s: float = None
@@ -168,12 +161,6 @@ class PassEvents:
     def passes_used(self):
         """Return the number of passes with both events."""
         return int(np.count_nonzero(np.isfinite(self.entry_times_s)))
-
-    @property
-    def gaps_s(self):
-        """Per-pass entry-to-exit gaps, seconds (finite entries only)."""
-        ok = np.isfinite(self.entry_times_s)
-        return self.exit_times_s[ok] - self.entry_times_s[ok]
 
 
 def _parabolic(y, i):
@@ -1018,16 +1005,15 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
         halves.append(half)
     half_disagreement_n = abs(halves[0] - halves[1])
     strengths = e_hi[np.rint(impacts[ok]).astype(int)][kept]
-    entry_strength = np.abs(rows_lo[:, min(offsets.size - 1, max(0, int(round(entry_i))))]) ** 2
     intervals = np.diff(impacts) / fs_hz
     return PassEvents(
         exit_times_s=exits, entry_times_s=entries, gap_s=float(ensemble_gap_n / fs_hz),
-        gap_spread_s=mad, ensemble_gap_s=float(ensemble_gap_n / fs_hz),
+        gap_spread_s=mad,
         period_s=float(np.median(intervals[intervals < 1.5 * period_s]))
         if np.any(intervals < 1.5 * period_s) else period_s,
         impact_band_hz=tuple(float(v) for v in impact_band_hz),
         entry_band_hz=tuple(float(v) for v in entry_band),
-        exit_strength=strengths, entry_strength=entry_strength, passes_expected=expected,
+        passes_expected=expected,
         floor_landing_s=None if landing_i is None else float((landing_i - entry_i) / fs_hz),
         diagnostics={'entry_snr': entry_snr, 'ensemble_low': p_lo, 'ensemble_impact': ens_hi,
                      'half_disagreement_s': half_disagreement_n / fs_hz,

@@ -28,7 +28,6 @@ on one core after JIT; `bearing-health bench stiffness`).
 
 from dataclasses import dataclass
 import math
-from typing import NamedTuple
 
 from bearing_health.contact import contact_stiffness
 from bearing_health.defect import defect_profile, LOAD_ZONE_ANGLE_RAD, outer_contact
@@ -486,14 +485,6 @@ class StiffnessSweep:
         return result
 
 
-class LoadedDeflections(NamedTuple):
-    """Deflections of the intact bearing at a load (for the estimator's path correction)."""
-
-    max_element_load_n: float
-    max_element_deflection_m: float
-    inner_ring_drop_m: float
-
-
 @dataclass(frozen=True)
 class _Model:
     """Numeric arguments of the kernels for one bearing, defect and load."""
@@ -714,40 +705,3 @@ def stiffness_sweep(bearing, load_n, defect=None, cage_steps=360, span_rad=2.0 *
         inner_ring_x_m=out_x, inner_ring_y_m=out_y, stiffness_n_per_m=out_k,
         element_loads_n=out_loads, n_loaded=out_loaded, n_in_defect=out_in_defect,
         residual_n=out_residual, defect_span_rad=span_defect)
-
-
-def loaded_deflections(bearing, load_n, cage_angle_rad=0.0, load_angle_rad=LOAD_ZONE_ANGLE_RAD):
-    """
-    Deflections of the intact bearing under a radial load, for the path correction.
-
-    physics.md C2 "Load/stiffness method": h ~ delta_j + Delta_ir cos(psi_j) with delta_j the
-    quasi-static element deflection and Delta_ir the inner-ring descent at the running load.
-    The default cage angle puts element 0 on the load line (the largest load).
-
-    Parameters
-    ----------
-    bearing : BearingGeometry
-        The bearing (with its clearance).
-    load_n : float
-        Radial load, newtons (> 0).
-    cage_angle_rad : float
-        Cage angle of element 0 from the load-zone centre, radians.
-    load_angle_rad : float
-        Load direction (default straight down).
-
-    Returns
-    -------
-    LoadedDeflections
-        ``(max_element_load_n, max_element_deflection_m, inner_ring_drop_m)``: the largest
-        element load (N), the outer-contact Hertz approach of that element (m), and the
-        inner-ring displacement along the load direction (m, positive, includes half the
-        clearance).
-
-    """
-    result = solve_equilibrium(bearing, load_n, cage_angle_rad=cage_angle_rad,
-                               load_angle_rad=load_angle_rad)
-    j = int(np.argmax(result.element_loads_n))
-    drop = (result.inner_ring_x_m * math.cos(load_angle_rad)
-            + result.inner_ring_y_m * math.sin(load_angle_rad))
-    return LoadedDeflections(float(result.element_loads_n[j]),
-                             float(result.element_outer_approach_m[j]), float(drop))

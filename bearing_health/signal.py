@@ -6,8 +6,9 @@ Pipeline of physics.md C1 (Randall & Antoni 2011, MSSP 25; Sawalhi & Randall 200
 AR pre-whitening (linear-prediction residual, order by AIC), spectral-kurtosis band selection
 (Antoni's fast kurtogram, 1/3-binary tree computed in the frequency domain), the squared envelope
 via the inverse FFT of the one-sided band spectrum ("Modern envelope analysis"), the
-squared-envelope spectrum and angular resampling (order tracking).
-Functions take arrays and a sample rate (hertz) and return arrays; no hidden state.
+squared-envelope spectrum. (No order tracking: the passes are aligned on their own impacts,
+:mod:`bearing_health.events`.) Functions take arrays and a sample rate (hertz) and return
+arrays; no hidden state.
 """
 
 from dataclasses import dataclass
@@ -441,44 +442,3 @@ def envelope_spectrum(envelope, fs_hz, max_hz=None, window=True):
         keep = freqs <= max_hz
         freqs, amp = freqs[keep], amp[keep]
     return freqs, amp
-
-
-def lowpass(x, fs_hz, cutoff_hz, order=4):
-    """Zero-phase Butterworth low-pass (second-order sections)."""
-    cutoff = min(cutoff_hz, 0.45 * fs_hz)
-    sos = sps.butter(order, cutoff, btype='low', fs=fs_hz, output='sos')
-    return sps.sosfiltfilt(sos, x)
-
-
-def bandpass(x, fs_hz, low_hz, high_hz, order=4):
-    """Zero-phase Butterworth band-pass (second-order sections)."""
-    high = min(high_hz, 0.45 * fs_hz)
-    low = max(low_hz, 1e-3 * fs_hz)
-    sos = sps.butter(order, [low, high], btype='band', fs=fs_hz, output='sos')
-    return sps.sosfiltfilt(sos, x)
-
-
-# --- order tracking and speed -----------------------------------------------------------------
-
-def phase_from_speed(shaft_hz, fs_hz, n_samples=None):
-    """Shaft angle (radians) at each sample from a constant or per-sample speed (hertz)."""
-    speed = np.asarray(shaft_hz, dtype=np.float64)
-    if speed.ndim == 0:
-        return 2.0 * math.pi * float(speed) * np.arange(int(n_samples)) / fs_hz
-    return 2.0 * math.pi * np.concatenate(([0.0], np.cumsum(speed[:-1]))) / fs_hz
-
-
-def angular_resample(x, phase_rad, samples_per_rev):
-    """
-    Resample ``x`` (sampled at uniform time) to uniform shaft angle (order tracking).
-
-    ``phase_rad`` is the monotonic shaft angle at each sample; returns ``(angles_rad, values)``
-    with ``samples_per_rev`` samples per revolution (cubic interpolation).
-    """
-    from scipy.interpolate import CubicSpline
-    phase = np.asarray(phase_rad, dtype=np.float64)
-    if np.any(np.diff(phase) <= 0):
-        raise SignalError('phase_rad must increase monotonically for order tracking')
-    step = 2.0 * math.pi / samples_per_rev
-    angles = np.arange(phase[0], phase[-1], step)
-    return angles, CubicSpline(phase, np.asarray(x, dtype=np.float64))(angles)

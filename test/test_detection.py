@@ -73,13 +73,6 @@ def test_noise_only_is_no_fault(bearing):
     assert math.isnan(found.fundamental_hz)
 
 
-def test_refine_frequency_locates_comb(bearing):
-    freqs = np.arange(0, 1000, 0.05)
-    f0 = 107.31
-    amp = sum(np.exp(-0.5 * ((freqs - k * f0) / 0.1) ** 2) / k for k in range(1, 5))
-    assert abs(det.refine_frequency(freqs, amp, 107.0, tolerance=0.01) - f0) < 0.02
-
-
 def test_comb_fundamental_is_the_comb_not_a_sub_or_superharmonic():
     df = 0.25
     amp = np.random.default_rng(4).rayleigh(1.0, 8000)

@@ -93,7 +93,6 @@ def test_the_events_read_a_longer_spall_entry_on_the_next_exit(pass_hz):
     j = np.abs(events.entry_times_s[read, None] - entries[None, :]).argmin(axis=1)
     assert np.mean(np.abs(entries[j] - events.entry_times_s[read]) < 0.05 * period) > 0.9
     assert np.mean(np.abs(exits[j] - events.exit_times_s[read] - period) < 0.1 * period) > 0.9
-    assert events.exit_strength.size == events.exit_times_s.size
     short = detect_events(*spall_signal(gap_s=0.6 * period, slip=0.01, seed=2,
                                         pass_hz=pass_hz)[:1], FS, period,
                           EventOptions(pivot_s=1.5e-4))

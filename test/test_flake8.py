@@ -2,7 +2,7 @@
 
 import pytest
 
-LINTED = ['bearing_health', 'test', 'tools', 'setup.py', 'bench']
+LINTED = ['bearing_health', 'test', 'tools', 'setup.py']
 
 
 @pytest.mark.linter

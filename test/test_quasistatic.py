@@ -6,7 +6,7 @@ from bearing_health.bearing import BearingGeometry, preset
 from bearing_health.contact import contact_stiffness
 from bearing_health.defect import LOAD_ZONE_ANGLE_RAD, OuterRaceDefect
 from bearing_health.errors import ConvergenceError, ParameterError
-from bearing_health.quasistatic import (loaded_deflections, numerical_stiffness, ring_force_n,
+from bearing_health.quasistatic import (numerical_stiffness, ring_force_n,
                                         solve_equilibrium, stiffness_sweep)
 import numpy as np
 import pytest
@@ -135,19 +135,6 @@ def test_clearance_shrinks_the_load_zone_and_raises_the_peak_load():
     assert all(b <= a for a, b in zip(loaded, loaded[1:])) and loaded[-1] < loaded[0]
     # Typical clearance (10-20 um for a 6205 at 1 kN) gives about 5 Fr/Z (Harris).
     assert 4.6 < ratios[1] < 5.5 and 4.8 < ratios[2] < 5.8
-
-
-def test_loaded_deflections_for_the_path_correction():
-    max_load, deflection, drop = loaded_deflections(B6205, 1000.0)
-    constants = contact_stiffness(B6205)
-    assert max_load * 9 / 1000.0 == pytest.approx(4.385, rel=0.005)
-    assert constants.outer * deflection ** 1.5 == pytest.approx(max_load, rel=1e-6)
-    assert drop == pytest.approx(-solve_equilibrium(B6205, 1000.0).inner_ring_y_m)
-    # Outer approach + inner approach of the element on the load line = ring drop.
-    inner = (max_load / constants.inner) ** (2.0 / 3.0)
-    assert inner + deflection == pytest.approx(drop, rel=1e-6)
-    slack = B6205.with_clearance(20e-6)
-    assert loaded_deflections(slack, 1000.0).inner_ring_drop_m > 10e-6 + drop
 
 
 # --- defect -----------------------------------------------------------------------------------

@@ -98,17 +98,6 @@ def test_the_decimated_squared_envelope_has_the_full_rate_envelope_spectrum():
     np.testing.assert_array_equal(env, sig.squared_envelope_rfft(spectrum, n, fs))
 
 
-def test_angular_resample_makes_a_chirp_periodic_in_angle():
-    fs = 10000.0
-    t = np.arange(20000) / fs
-    speed = 10.0 + 5.0 * t  # hertz, accelerating
-    phase = sig.phase_from_speed(speed, fs)
-    x = np.cos(3.0 * phase)  # third order
-    angles, y = sig.angular_resample(x, phase, 64)
-    spectrum = np.abs(np.fft.rfft(y[:64 * 20]))
-    assert np.argmax(spectrum) == 3 * 20
-
-
 def test_band_bins_count_as_a_search_of_the_bin_frequencies():
     # The band edges count bins without an array of their frequencies: the same products,
     # so the same bins as numpy's search, on and off the bin frequencies.

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 import math
 
 from bearing_health.bearing import cage_speed_rad_s
-from bearing_health.contact import contact_stiffness
+from bearing_health.contact import contact_stiffness, linearised_stiffness_n_per_m
 from bearing_health.defect import defect_profile, kernel_geometry, LOAD_ZONE_ANGLE_RAD
 from bearing_health.dynamics import model as mdl
 from bearing_health.dynamics.params import SimulationParams
@@ -77,10 +77,6 @@ def _peak_element_load_n(params):
                / bearing.n_elements, 10.0 * body, 1.0)
 
 
-def _tangent(constant, exponent, load_n):
-    return exponent * constant ** (1.0 / exponent) * load_n ** ((exponent - 1.0) / exponent)
-
-
 class Simulator:
     """
     Streaming simulator with continuous state.
@@ -141,12 +137,14 @@ class Simulator:
         m_b = bearing.element_mass_kg
         omega_c = cage_speed_rad_s(bearing, params.shaft_hz)
         q_peak = _peak_element_load_n(params)
-        k_elem = _tangent(k_in, n, 2.0 * q_peak) + _tangent(k_out, n, 2.0 * q_peak)
+        k_elem = (linearised_stiffness_n_per_m(k_in, n, 2.0 * q_peak)
+                  + linearised_stiffness_n_per_m(k_out, n, 2.0 * q_peak))
         omega_elem = math.sqrt(k_elem / m_b)
         c_cont = params.contact_damping_n_s_per_m
         if c_cont is None:
             c_cont = DAMPING_RATIO * math.sqrt(
-                (_tangent(k_in, n, q_peak) + _tangent(k_out, n, q_peak)) * m_b)
+                (linearised_stiffness_n_per_m(k_in, n, q_peak)
+                 + linearised_stiffness_n_per_m(k_out, n, q_peak)) * m_b)
         # Bearing radial stiffness estimate ~ n Fr / delta_r (physics.md D3), for the modes.
         load = max(params.radial_load_n + params.shaft_mass_kg * params.gravity_m_s2, 1.0)
         delta_r = (q_peak / k_ser) ** (1.0 / n)

@@ -102,11 +102,6 @@ class RawRecorder(Node):
                 _qos_for(reliable), raw=True)
             self.get_logger().info(f'recording {topic} ({msgtype})')
 
-    @property
-    def subscribed(self):
-        """Return the topics subscribed so far."""
-        return list(self._raw_subscriptions)
-
     def _on_message(self, topic, data):
         stamp = self.get_clock().now().nanoseconds
         with self._lock:
