@@ -95,7 +95,7 @@ from bearing_health.free_response import (dominant_mode, fixed_mode_residuals, h
                                           parabolic_minimum, segment_modes, spectral_peak_hz,
                                           window_bounds, window_matrix)
 from bearing_health.quasistatic import solve_equilibrium, stiffness_sweep
-from bearing_health.signal import (check_signal, RING_DOWN_FACTOR,
+from bearing_health.signal import (check_signal, RING_DOWN_FACTOR, robust_sd,
                                    squared_envelope_rfft, whiten)
 import numpy as np
 from scipy import fft as sp_fft
@@ -930,7 +930,7 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard
     floor = float(np.median(window)) + 1e-300
     # Noise-adaptive threshold: the averaged envelope of noise scatters by its robust relative
     # spread; a burst must stand well clear of it as well as above the fixed ratio.
-    spread = 1.4826 * float(np.median(np.abs(window - floor))) / floor
+    spread = robust_sd(window, floor) / floor
     return rise, max(threshold, 1.0 + 8.0 * spread)
 
 
@@ -1216,12 +1216,12 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         # ``ratio_sd_floor`` (log units).
         if len(blocks) >= 3:
             log_b = np.log(blocks)
-            block_sd = 1.4826 * float(median(np.abs(log_b - median(log_b))))
+            block_sd = robust_sd(log_b)
         else:
             block_sd = 0.2
         log_o = np.log(all_ratios)
         evidence['model_orders_disagree'] = float(_orders_disagree(log_o, (lr_s, lr_l), opt))
-        order_sd = 1.4826 * float(median(np.abs(log_o - median(log_o))))
+        order_sd = robust_sd(log_o)
         meas_sd = max(order_sd,
                       block_sd / math.sqrt(max(len(blocks), 1)), opt.ratio_sd_floor)
         # Each hypothesis: the measured log ratio is c x its prediction, c uniform over

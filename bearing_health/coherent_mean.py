@@ -13,7 +13,8 @@ import math
 from typing import NamedTuple
 
 from bearing_health.errors import SignalError
-from bearing_health.signal import advanced_segment_spectra, rising_crossing, smooth_hann
+from bearing_health.signal import (advanced_segment_spectra, rising_crossing, robust_sd,
+                                   smooth_hann)
 import numpy as np
 from scipy import fft as sp_fft
 
@@ -99,7 +100,7 @@ def entry_trace(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_n, fl
     quiet = slice(start, max(start + 8, stop - 4 * pivot_n - 4))
     # The noise deviation, floored at a small share of the largest excursion before the exit
     # (a clean record's own slow ripple is no de-stress).
-    sigma = max(1.4826 * float(np.median(np.abs(y[quiet] - np.median(y[quiet])))),
+    sigma = max(robust_sd(y[quiet]),
                 floor_share * float(np.abs(y[start:stop]).max(initial=0.0))) + 1e-300
     return EntryTrace(y, sigma, sp_fft.irfft(mean_spec, mean_n), high_pass, crop.start)
 

@@ -787,7 +787,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     intervals_n = np.diff(impacts)
     single = intervals_n[intervals_n < 1.5 * period_n]
     if single.size >= 4:
-        slip_n = 1.4826 * float(np.median(np.abs(single - np.median(single))))
+        slip_n = sig.robust_sd(single)
         interval_n = float(np.median(single))
     else:
         slip_n, interval_n = 0.0, period_n
@@ -831,7 +831,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # Noise of the (averaged) impact envelope before the burst (robust to the entry).
     pre_hi = ens_hi[start:max(start + 8, i_peak - 2 * quiet_n)]
     base_hi = float(np.median(pre_hi))
-    sd_hi = 1.4826 * float(np.median(np.abs(pre_hi - base_hi))) + 1e-300
+    sd_hi = sig.robust_sd(pre_hi, base_hi) + 1e-300
     level_hi = base_hi + max(opt.exit_threshold * sd_hi,
                              opt.exit_relative_level * (ens_hi[i_peak] - base_hi))
     # Exit marker: onset of the re-stress burst (first corner contact), read from the ensemble.
@@ -988,7 +988,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     if gaps.size < opt.min_passes:
         raise SignalError(f'only {gaps.size} passes with a usable entry event: need at least '
                           f'{opt.min_passes}')
-    mad = 1.4826 * float(np.median(np.abs(gaps - np.median(gaps))))
+    mad = sig.robust_sd(gaps)
     # Consistency: the same entry search on the odd and on the even passes' ensembles.
     halves = []
     for k, part in enumerate((slice(0, None, 2), slice(1, None, 2))):

@@ -221,13 +221,11 @@ def has_mode(modes, freq_hz, min_energy, tolerance=0.04):
 
 def window_matrix(y, fs_hz, windows, min_samples):
     """Stack the windows' samples, zero-padded, with a mask; rows too short are dropped."""
-    w = np.asarray(windows, dtype=np.float64).reshape(-1, 2)
-    i0 = np.ceil(w[:, 0] * fs_hz).astype(np.int64)
-    i1 = np.floor(w[:, 1] * fs_hz).astype(np.int64)
-    ok = (i0 >= 0) & (i1 <= y.size) & (i1 - i0 >= min_samples)
+    i0, lengths = window_bounds(y.size, fs_hz, windows)
+    ok = lengths >= min_samples
     if not np.any(ok):
         return None, None
-    i0, lengths = i0[ok], (i1 - i0)[ok]
+    i0, lengths = i0[ok], lengths[ok]
     inside = np.arange(lengths.max())[None, :] < lengths[:, None]
     # One gather for all rows (indices past a row's end are clipped, then masked out).
     data = np.where(inside, y[np.minimum(i0[:, None] + np.arange(inside.shape[1]), y.size - 1)],

@@ -35,6 +35,13 @@ GLITCH_SIGMAS = 10.0
 GLITCH_PEAK_RATIO = 2.0
 
 
+def robust_sd(x, centre=None):
+    """Return 1.4826 x the median absolute deviation of ``x`` from ``centre`` (its median)."""
+    x = np.asarray(x, dtype=np.float64)
+    centre = float(np.median(x)) if centre is None else centre
+    return 1.4826 * float(np.median(np.abs(x - centre)))
+
+
 def check_signal(samples, fs_hz, min_samples=MIN_SAMPLES, clip_fraction=0.005):
     """
     Validate a 1-D vibration signal; return it as float64 or raise :class:`SignalError`.
@@ -98,7 +105,7 @@ def repair_glitches(x, ratio=GLITCH_NEIGHBOUR_RATIO, sigmas=GLITCH_SIGMAS,
         return x, 0
     coarse = x[::8]
     centre = float(np.median(coarse))
-    sigma = max(1.4826 * float(np.median(np.abs(coarse - centre))), 0.5 * float(np.std(coarse)))
+    sigma = max(robust_sd(coarse, centre), 0.5 * float(np.std(coarse)))
     dev = np.abs(x - centre)
     while True:
         top = np.argpartition(dev, n - screened)[n - screened:]

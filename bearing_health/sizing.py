@@ -26,11 +26,10 @@ from dataclasses import dataclass, field
 import functools
 import math
 
-from bearing_health.bearing import cage_speed_rad_s
+from bearing_health.bearing import cage_speed_rad_s, STANDARD_GRAVITY_M_S2
 from bearing_health.errors import ParameterError, require_range
 import numpy as np
 
-GRAVITY_M_S2 = 9.81
 ENTRY_MARKERS = ('completion', 'onset')
 # The largest radial load the deflections are solved for, N.
 MAX_LOAD_N = 1e7
@@ -274,7 +273,7 @@ def _flight_accel_m_s2(bearing, omega_c, defect_centre_angle_rad):
     """Outward acceleration of a free element: centrifugal and gravity (A1 ball equation)."""
     v = omega_c * 0.5 * bearing.pitch_diameter_m
     psi = -0.5 * math.pi + defect_centre_angle_rad
-    return 2.0 * v * v / bearing.pitch_diameter_m - GRAVITY_M_S2 * math.sin(psi)
+    return 2.0 * v * v / bearing.pitch_diameter_m - STANDARD_GRAVITY_M_S2 * math.sin(psi)
 
 
 def _landing(bearing, omega_c, deflections, ring, defect_centre_angle_rad, depth_m):

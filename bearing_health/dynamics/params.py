@@ -9,12 +9,11 @@ shaft of 1 kg, pedestal of a few kg on 1e7-1e8 N/m.
 from dataclasses import asdict, dataclass, field, replace
 import math
 
-from bearing_health.bearing import BearingGeometry, preset
+from bearing_health.bearing import BearingGeometry, preset, STANDARD_GRAVITY_M_S2
 from bearing_health.defect import OuterRaceDefect
 from bearing_health.errors import ParameterError, require_range
 
 MEASUREMENT_POINTS = ('resonator', 'pedestal', 'pedestal_x')
-STANDARD_GRAVITY_M_S2 = 9.80665
 
 
 def _default_defect():
