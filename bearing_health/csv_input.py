@@ -83,8 +83,9 @@ def read_csv(path, channel):
     if len(use) > 1:
         unit_s = (_time_unit_s(columns[time_col]) or _time_unit_s(layout['units'][time_col])
                   or 1.0)
-        fs, note = _rate_from_times(table[:, 1], unit_s)
+        fs, note, rows = _rate_from_times(table[:, 1], unit_s)
         notes += [note] if note else []
+        table = table[rows]
     return Recording(signal=np.ascontiguousarray(table[:, 0]), fs_hz=fs,
                      shaft_hz=meta.get('shaft_hz'), load_n=meta.get('load_n'),
                      bearing=meta.get('bearing'), channel=columns[index],
@@ -320,32 +321,52 @@ def _stamp_quantum(values):
 
 def _rate_from_times(values, unit_s):
     """
-    Return ``(fs_hz, note)`` from a rising time column, or ``(None, '')`` when it does not rise.
+    Return ``(fs_hz, note, rows)`` from a rising time column; ``(None, '', all)`` if it does not.
 
     The rate is the span's, (N - 1) / (t_last - t_first): stamps rounded when printed (%.6f s
-    at 51.2 kHz steps by 19 or 20 us) would bias 1 / median(step) by up to the rounding. The
-    note says when the stamps scatter more than their rounding explains (jitter, holes).
+    at 51.2 kHz steps by 19 or 20 us) would bias 1 / median(step) by up to the rounding. A
+    hole (a step over 1.5 x the typical one, beyond the rounding) is never spliced: ``rows``
+    (a slice) is the longest stretch without one, and the note says so. The note also says
+    when the stamps scatter more than their rounding explains (jitter).
     """
     values = np.asarray(values, dtype=np.float64)
+    every = slice(None)
     block = 1 << 16  # (in blocks: no N-long temporaries beside a big column)
     if values.size < 2 or not all(np.all(np.diff(values[start:start + block + 1]) > 0)
                                   for start in range(0, values.size - 1, block)):
-        return None, ''
-    span = float(values[-1] - values[0])
-    step = span / (values.size - 1)
+        return None, '', every
     ends = np.concatenate([values[:4096], values[-4096:]])
     quantum = max(_stamp_quantum(values[:4096]) or 0.0, _stamp_quantum(values[-4096:]) or 0.0,
                   4.0 * float(np.max(np.spacing(np.abs(ends)))))
+    typical = float(np.median(np.diff(values[:block + 1])))
+    holes = np.concatenate([start + np.flatnonzero(np.diff(values[start:start + block + 1])
+                                                   > 1.5 * typical + 2.0 * quantum)
+                            for start in range(0, values.size - 1, block)])
+    note = ''
+    rows = every
+    if holes.size:
+        bounds = np.concatenate(([0], holes + 1, [values.size]))
+        k = int(np.argmax(np.diff(bounds)))
+        rows = slice(int(bounds[k]), int(bounds[k + 1]))
+        widest = float(np.max(values[holes + 1] - values[holes])) * unit_s
+        note = (f'time column has {holes.size} hole{"s" * (holes.size > 1)} (up to '
+                f'{widest:.3g} s): the longest stretch without one read, samples '
+                f'{rows.start}-{rows.stop - 1} of {values.size}')
+        values = values[rows]
+        if values.size < 2:
+            return None, note, rows
+    span = float(values[-1] - values[0])
+    step = span / (values.size - 1)
     scatter = 0.0
     for start in range(0, values.size, block):
         part = values[start:start + block]
         line = values[0] + np.arange(start, start + part.size) * step
         scatter = max(scatter, float(np.max(np.abs(part - line))))
-    note = ''
     if scatter > quantum * 1.001:
-        note = (f'time stamps scatter up to {scatter / step:.3g} samples from uniform steps, '
-                f'more than their {quantum * unit_s:.3g} s rounding: rate from the span')
-    return 1.0 / (step * unit_s), note
+        note = '; '.join(filter(None, (note, (
+            f'time stamps scatter up to {scatter / step:.3g} samples from uniform steps, more '
+            f'than their {quantum * unit_s:.3g} s rounding: rate from the span'))))
+    return 1.0 / (step * unit_s), note, rows
 
 
 def _is_time_axis(values):

@@ -256,6 +256,23 @@ def _csv(tmp_path, text, name='r.csv', encoding='utf-8'):
     return path
 
 
+@pytest.mark.parametrize('fmt', ['%.6f', '%.9f'])
+def test_csv_time_column_with_a_hole_is_never_spliced(tmp_path, fmt):
+    # A 0.1 s hole in 48 kHz stamps had read 47083 Hz over the whole column (a wrong fault
+    # type on CWRU data): the longest stretch without a hole is read, at its own rate.
+    fs_hz = 48000.0
+    t = np.arange(20000) / fs_hz
+    t[12000:] += 0.1
+    x = np.random.default_rng(0).normal(size=t.size)
+    path = tmp_path / 'hole.csv'
+    np.savetxt(path, np.column_stack([t, x]), delimiter=',', fmt=[fmt, '%.9g'],
+               header='time,accel', comments='')
+    rec = sources.read_input(path)
+    assert rec.fs_hz == pytest.approx(fs_hz, rel=1e-5)
+    np.testing.assert_allclose(rec.signal, x[:12000], rtol=1e-8)
+    assert '1 hole (up to 0.1 s)' in rec.source and 'samples 0-11999 of 20000' in rec.source
+
+
 def test_csv_rows_wider_than_the_header_and_a_missing_channel_is_one_clear_error(tmp_path):
     path = _csv(tmp_path, 'time,a\n' + ''.join(f'{i / 1e3},{i % 7},{i % 5}\n' for i in range(20)))
     with pytest.raises(InputFormatError, match=r"channel = 'z': .*available columns: a, 2"):
