@@ -130,6 +130,19 @@ def _assumed_fs(path):
     return None, ''
 
 
+def _stored_rpm(data, names, record=None):
+    """
+    Return the shaft speed (rpm) stored as ``rpm``, ``shaft_rpm`` or ``<record>RPM``, or None.
+
+    With several records in the file (``record`` given), only that record's (X098RPM for
+    X098_DE_time): another record's speed is not it. An unreadable value counts as absent.
+    """
+    keys = [k for k in names if k.upper().endswith('RPM')]
+    if record is not None:
+        keys = [k for k in keys if k.upper() == f'{record.upper()}RPM']
+    return _rpm_value(data[keys[0]]) if keys else None
+
+
 def _rpm_value(value):
     """Return a stored shaft speed (rpm), or None when it is not one positive number."""
     rpm = one_number(value)
@@ -166,6 +179,12 @@ def _read_npz_archive(path, archive, channel):
     recording = load_npz_recording(path, channel=key)  # (size-1 metadata of any shape too)
     if recording.fs_hz is None:
         recording.fs_hz = _stored_rate(archive, path)
+    if recording.shaft_hz is None:  # (as a .mat stores it: rpm, X097RPM)
+        records = {m.group(1) for m in map(CWRU_KEY.match, names) if m}
+        match = CWRU_KEY.match(key or '')
+        rpm = _stored_rpm(archive, names, match.group(1) if match and len(records) > 1
+                          else None)
+        recording.shaft_hz = None if rpm is None else rpm / 60.0
     return recording
 
 
@@ -276,11 +295,7 @@ def _read_mat(path, channel):
     if len(records) > 1:
         notes.append(f'records {", ".join(records)} in the file: {record} used; --channel '
                      f'{records[-1 if record == records[0] else 0]}_DE_time chooses')
-    # The speed of the chosen record (X098RPM for X098_DE_time): another record's is not it.
-    rpm_keys = [k for k in names if k.upper().endswith('RPM')]
-    if record is not None and len(records) > 1:
-        rpm_keys = [k for k in rpm_keys if k.upper() == f'{record.upper()}RPM']
-    rpm = _rpm_value(data[rpm_keys[0]]) if rpm_keys else None  # (unreadable: as absent)
+    rpm = _stored_rpm(data, names, record if len(records) > 1 else None)
     fs_hint, _ = _name_hints(path)
     recording = Recording(signal=one_channel(data[key], f'{path.name}: {key}'),
                           fs_hz=_stored_rate(data, path) or fs_hint,

@@ -392,6 +392,17 @@ def test_mat_with_two_records_takes_the_chosen_records_speed(tmp_path):
     assert other.signal[3] == -3 and other.shaft_hz is None  # (not X099's speed)
 
 
+@pytest.mark.parametrize('speed_key', ['rpm', 'shaft_rpm', 'X238RPM'])
+def test_npz_speed_stored_in_rpm_as_a_mat_has_it(tmp_path, speed_key):
+    # (It had been ignored: "shaft speed unknown", while the same arrays in a .mat read it.)
+    path = tmp_path / 'a.npz'
+    np.savez(path, X238_DE_time=np.arange(100.0), fs_hz=12000.0, **{speed_key: 1772.0})
+    assert sources.read_input(path).shaft_hz == pytest.approx(1772 / 60.0)
+    np.savez(path, X098_DE_time=-np.arange(100.0), X099_DE_time=np.arange(100.0),
+             X099RPM=1772.0, fs_hz=12000.0)
+    assert sources.read_input(path, channel='X098_DE_time').shaft_hz is None
+
+
 def test_mat_v73_is_one_clear_error(tmp_path):
     path = tmp_path / 'v73.mat'
     path.write_bytes(b'MATLAB 7.3 MAT-file, Platform: GLNXA64'.ljust(512, b' ')
