@@ -658,25 +658,30 @@ def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
     of its envelope spectrum (the fourth BPFO harmonic of a 4 % ramp at 1800 rpm spreads over
     17 Hz) until none stands out: a faulty bearing had read OK. Each of
     :data:`DRIFT_STRETCHES` stretches (of 8 passes at least) holds a near-steady speed; the
-    same fault family standing out (with the off-speed search's margin) in at least two of
-    them, at fitted speeds further apart than the speed tolerance, says the speed varies.
+    same fault family standing out in at least two of them with the off-speed search's margin,
+    or in three at the detection threshold, at fitted speeds further apart than the speed
+    tolerance, says the speed varies (a CWRU outer-race record warped to a 4 % ramp read the
+    family in all four stretches, at speeds 1 % apart, 12-17 dB: under the margin's 18).
     """
     size = whitened.size // DRIFT_STRETCHES
     if size / fs * fault_frequencies(bearing, shaft_hz).bpfo_hz < ev.MIN_PASSES:
         return None
     found = [_detect(_envelope_lines(sp_fft.rfft(whitened[k * size:(k + 1) * size]), size, fs,
                                      band_hz, max_env_hz, bearing, shaft_hz),
-                     bearing, shaft_hz, opt.off_speed_tolerance,
-                     opt.detection_threshold_db + OFF_SPEED_MARGIN_DB)
+                     bearing, shaft_hz, opt.off_speed_tolerance, opt.detection_threshold_db)
              for k in range(DRIFT_STRETCHES)]
+    strong = opt.detection_threshold_db + OFF_SPEED_MARGIN_DB
     kinds = [d.fault_type for d in found if d.fault_type != det.NONE]
     if not kinds:
         return None
     kind = Counter(kinds).most_common(1)[0][0]  # (a tie: the first stretch's, not a hash's)
-    scales = [d.scale for d in found if d.fault_type == kind]
+    same = [d for d in found if d.fault_type == kind]
+    if len(same) < 3:
+        same = [d for d in same if d.scores[kind].score_db >= strong]
+    scales = [d.scale for d in same]
     if len(scales) < 2 or max(scales) - min(scales) <= opt.speed_tolerance:
         return None
-    return [d if d.fault_type == kind else None for d in found]
+    return [d if any(d is kept for kept in same) else None for d in found]
 
 
 def _varying_speed(drift, shaft_hz, notes, result):

@@ -95,3 +95,20 @@ def test_a_given_speed_a_few_percent_off_names_no_wrong_fault(name, speed_error)
     assert res.fault_type in (fault, 'none'), res.message
     if res.fault_type == 'none':
         assert res.level == 'WARN' and 'speed looks wrong' in res.message, res.message
+
+
+def test_a_speed_ramp_over_the_record_is_said_not_ok():
+    # The 0.021 in record warped so the shaft ramps 4 % over it (-2 % .. +2 % of the speed
+    # given): every fault line smears, and it had read OK "no bearing fault signature".
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    import numpy as np
+    rpm, fs, _ = RECORDS['1797_OR@6_21_DE48.npz']
+    x = sources.read_input(DATA / '1797_OR@6_21_DE48.npz', channel='DE', fs_hz=fs).signal
+    t = np.arange(x.size) / fs
+    reached = np.cumsum(1.0 + 0.04 * (t / t[-1] - 0.5)) / fs  # input time at each output time
+    warped = np.interp(reached[:np.searchsorted(reached, t[-1])], t, x)
+    from bearing_health.recording import Recording
+    res = estimate_recording(Recording(warped, fs), bearing=preset('6205'),
+                             shaft_hz=rpm / 60.0, decide_aliasing=False)
+    assert res.level == 'WARN' and 'speed varies' in res.message, res.message
