@@ -127,6 +127,10 @@ MIN_LONG_SHORT_SHIFT = 1.5
 JITTER_SHORTER_VETO_DB = 0.5
 # Fewest usable passes the rest-window burst is read on.
 MIN_BURST_PASSES = 16
+# The burst is read only where the exits stand this many times over the average's median in
+# its band (simulated: 7 and more; a CWRU record low-passed at 5 kHz, no impact left in the
+# band: 3.5, and a 2.8 'burst' had called a 0.5 mm pit 19.5 mm, beyond one spacing).
+MIN_EXIT_CONTRAST = 5.0
 
 
 @dataclass(frozen=True)
@@ -919,8 +923,10 @@ def _aligned_rest_burst(env, fs_hz, rows, guard_s, threshold, column, exit_guard
     # next entry (slip of the next element): of the median one by a tenth of the window, and
     # of the earliest ones (2nd percentile), whose element's exit burst would come in early.
     length = n - offset
-    start = (offset + int(np.argmax(avg[offset:offset + max(2, length // 3)])) + smooth
-             + int(exit_guard_s * fs_hz))
+    exit_peak = offset + int(np.argmax(avg[offset:offset + max(2, length // 3)]))
+    if avg[exit_peak] < MIN_EXIT_CONTRAST * float(np.median(avg)):
+        return None  # (the band holds no impacts: a sensor that cuts it off, say)
+    start = exit_peak + smooth + int(exit_guard_s * fs_hz)
     earliest = int(float(np.percentile(rows[:, 2] - ref, 2.0)) * fs_hz)
     stop = min(n - int(0.1 * length), earliest) - int(guard_s * fs_hz) - smooth
     if stop - start < 8:

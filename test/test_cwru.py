@@ -112,3 +112,20 @@ def test_a_speed_ramp_over_the_record_is_said_not_ok():
     res = estimate_recording(Recording(warped, fs), bearing=preset('6205'),
                              shaft_hz=rpm / 60.0, decide_aliasing=False)
     assert res.level == 'WARN' and 'speed varies' in res.message, res.message
+
+
+def test_a_sensor_that_cuts_off_the_impact_band_gives_no_burst_decision():
+    # The 0.021 in record low-passed at 5 kHz (a sensor or mount that cuts off there): the
+    # one-spacing burst band (6-21.6 kHz) holds no impacts, and a 2.8 'burst' of its residue
+    # had called the 0.5 mm pit 19.5 mm, beyond one spacing.
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    from scipy import signal as sps
+    from bearing_health.recording import Recording
+    rpm, fs, _ = RECORDS['1797_OR@6_21_DE48.npz']
+    x = sources.read_input(DATA / '1797_OR@6_21_DE48.npz', channel='DE', fs_hz=fs).signal
+    low = sps.sosfiltfilt(sps.butter(6, 5000.0, 'low', fs=fs, output='sos'), x)
+    res = estimate_recording(Recording(low, fs), bearing=preset('6205'), shaft_hz=rpm / 60.0)
+    assert res.fault_type == 'outer_race'
+    assert res.extra['aliasing_evidence'].get('decided_by') != 'rest-window burst'
+    assert not res.beyond_one_spacing, res.message
