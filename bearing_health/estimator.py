@@ -602,7 +602,7 @@ def _octave_factor(decision, freqs, rel_db, threshold_db, result):
 
     :func:`bearing_health.detection.octave_lines_db`: half orders within
     :data:`HALF_ORDER_MARGIN_DB` of the family's score (and over ``threshold_db``), or odd
-    harmonics under ``threshold_db``, :data:`ODD_HARMONICS_MISSING_DB` under even ones over it.
+    harmonics :data:`ODD_HARMONICS_MISSING_DB` under even ones over ``threshold_db``.
     """
     half_db, odd_db, even_db = det.octave_lines_db(freqs, rel_db, decision.fundamental_hz)
     result.extra['octave_lines_db'] = {'half_orders': half_db, 'odd_harmonics': odd_db,
@@ -610,7 +610,7 @@ def _octave_factor(decision, freqs, rel_db, threshold_db, result):
     if half_db >= max(threshold_db,
                       decision.scores[det.OUTER_RACE].score_db - HALF_ORDER_MARGIN_DB):
         return 0.5
-    if odd_db < threshold_db <= even_db and even_db - odd_db >= ODD_HARMONICS_MISSING_DB:
+    if threshold_db <= even_db and even_db - odd_db >= ODD_HARMONICS_MISSING_DB:
         return 2.0
     return None
 

@@ -129,3 +129,18 @@ def test_a_sensor_that_cuts_off_the_impact_band_gives_no_burst_decision():
     assert res.fault_type == 'outer_race'
     assert res.extra['aliasing_evidence'].get('decided_by') != 'rest-window burst'
     assert not res.beyond_one_spacing, res.message
+
+
+@pytest.mark.parametrize('name', [n for n, (_, _, fault) in RECORDS.items()
+                                  if fault == 'outer_race'])
+def test_half_the_speed_given_is_said_not_sized(name):
+    # The 0.007 in record's 1.5 x BPFO line stands at 15.5 dB on the odd harmonics of the
+    # comb at half speed (even ones 44 dB): it had read ERROR 16.95 mm.
+    if not DATA.is_dir():
+        pytest.skip(f'CWRU data folder absent ({DATA})')
+    rpm, fs, _ = RECORDS[name]
+    rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
+    res = estimate_recording(rec, bearing=preset('6205'), shaft_hz=0.5 * rpm / 60.0,
+                             decide_aliasing=False)
+    assert res.fault_type == 'none' and res.level == 'WARN', res.message
+    assert math.isnan(res.defect_size_mm) and 'speed' in res.message
