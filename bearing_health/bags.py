@@ -254,7 +254,7 @@ def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
     Parameters
     ----------
     recording : Recording
-        Signal, sample rate and operating point (``shaft_hz``, ``load_n``) to carry.
+        Signal, sample rate, operating point (``shaft_hz``, ``load_n``) and ``units`` to carry.
     path : str or Path
         New bag folder.
     storage : str
@@ -282,6 +282,8 @@ def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
         raise InputFormatError('recording has no samples')
     if start_time_ns is None:
         start_time_ns = round(float(recording.start_time_s) * 1e9)
+    # (units not said, as most files: 'other', never a guess of m/s^2)
+    units = {name: code for code, name in chunks.UNITS.items()}.get(recording.units, 2)
     store = typestore()
     writer = open_writer(path, storage)
     try:
@@ -294,7 +296,7 @@ def write_vibration_bag(recording, path, storage='mcap', chunk_samples=4096,
             msg = chunks.encode_chunk(signal[start:stop], recording.fs_hz,
                                       start_time_ns=first_ns, sequence=sequence + index,
                                       shaft_hz=recording.shaft_hz, load_n=recording.load_n,
-                                      sensor_id=sensor_id, types=store)
+                                      sensor_id=sensor_id, units=units, types=store)
             stamp = start_time_ns + round(stop * 1e9 / recording.fs_hz)
             writer.write(connection, stamp, store.serialize_cdr(msg, chunks.MSGTYPE))
     finally:
@@ -543,4 +545,4 @@ def read_vibration_bag(path, topic=None, sensor_id=None):
     units = chunks.UNITS.get(run[0].units, 'other')
     return Recording(signal=signal, fs_hz=fs_hz, shaft_hz=shaft_hz, load_n=load_n,
                      bearing=_stored_bearing(path), start_time_s=run[0].start_time_s,
-                     channel=f'sensor{run[0].sensor_id} ({units})', source=source)
+                     channel=f'sensor{run[0].sensor_id} ({units})', source=source, units=units)

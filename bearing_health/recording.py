@@ -48,6 +48,9 @@ class Recording:
         Channel / sensor name.
     source : str
         Where the samples came from (file path, simulator, topic).
+    units : str or None
+        Units of ``signal`` when known (``'m/s^2'``, ``'g'``, ``'other'``: the chunk
+        convention's); None: as recorded, not said (most files).
 
     """
 
@@ -61,6 +64,7 @@ class Recording:
     start_time_s: float = 0.0
     channel: str = 'vibration'
     source: str = ''
+    units: str = None
 
     @property
     def duration_s(self):
@@ -77,6 +81,8 @@ class Recording:
             'channel': np.str_(self.channel),
             'source': np.str_(self.source),
         }
+        if self.units is not None:
+            arrays['units'] = np.str_(self.units)
         if self.shaft_hz is not None:
             arrays['shaft_hz'] = np.float64(self.shaft_hz)
         if self.load_n is not None:
@@ -165,7 +171,7 @@ def load_npz_recording(path, channel=None):
                 bearing=bearing, defect=defect, truth=truth,
                 start_time_s=_scalar(archive, 'start_time_s', path) or 0.0,
                 channel=str(archive['channel']) if 'channel' in names else channel,
-                source=str(path))
+                source=str(path), units=str(archive['units']) if 'units' in names else None)
         except BearingHealthError:
             raise
         except (ValueError, TypeError, KeyError, OSError, EOFError, zipfile.BadZipFile,

@@ -345,7 +345,7 @@ def build_report_data(recording, estimate, bearing=None, shaft_hz=None, load_n=N
         'shaft_hz': shaft, 'shaft_rpm': shaft * 60.0 if shaft else None, 'load_n': load,
         'load_assumed': load_assumed,
         'simulated': bool(recording.truth) or recording.defect is not None,
-        'signal_units': 'm/s$^2$' if (recording.truth or recording.defect is not None) else 'g',
+        'signal_units': {'m/s^2': 'm/s$^2$', 'g': 'g'}.get(recording.units, 'as recorded'),
     }
 
     t_raw, v_raw = _minmax_decimate(np.arange(x.size) / fs_hz, x, max_raw_points)

@@ -47,6 +47,15 @@ def test_vibration_bag_round_trip(tmp_path, storage):
     assert stamps[0] == round((12.25 + 4096 / 25600.0) * 1e9)
 
 
+@pytest.mark.parametrize('units, stored', [('g', 'g'), ('m/s^2', 'm/s^2'), (None, 'other')])
+def test_a_bag_carries_the_recordings_units_and_never_guesses_them(tmp_path, units, stored):
+    # A recording in g had been written as m/s^2 (every chunk's units code 0).
+    rec = Recording(np.sin(np.arange(5000.0)), 10000.0, units=units)
+    bags.write_vibration_bag(rec, tmp_path / 'u', chunk_samples=1000)
+    back = bags.read_vibration_bag(tmp_path / 'u')
+    assert back.units == stored and f'({stored})' in back.channel
+
+
 def test_storages_hold_the_same_messages(tmp_path):
     recording = _recording(n=10_000)
     for storage in bags.STORAGES:

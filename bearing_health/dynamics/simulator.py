@@ -463,7 +463,7 @@ class Simulator:
                          load_n=params.radial_load_n, bearing=params.bearing,
                          defect=params.defect, truth=truth, start_time_s=start,
                          channel='vibration', source='bearing_health.dynamics simulator '
-                         f'({params.measurement_point} acceleration)')
+                         f'({params.measurement_point} acceleration)', units='m/s^2')
 
     def noisy(self, signal):
         """
@@ -589,4 +589,4 @@ def simulate(params, duration_s, progress=False, chunk_s=0.25):
                      bearing=params.bearing, defect=params.defect, truth=truth,
                      start_time_s=0.0, channel='vibration',
                      source=f'bearing_health.dynamics simulator '
-                            f'({params.measurement_point} acceleration)')
+                            f'({params.measurement_point} acceleration)', units='m/s^2')

@@ -100,9 +100,9 @@ class VibrationSource(Node):
                                      'carries several (-1 = its only one)', -1, 1 << 30,
                                      read_only=True)
         self.loop = declare(self, 'loop', False, 'replay the recording forever')
-        units = declare(self, 'units', 'm/s^2', 'unit of the relayed samples', read_only=True,
-                        choices=tuple(chunks.UNITS.values()))
-        self.units_code = {name: code for code, name in chunks.UNITS.items()}[units]
+        units = declare(self, 'units', '', "unit of the relayed samples ('' = the "
+                        "recording's own: a bag's, else other)", read_only=True,
+                        choices=('',) + tuple(chunks.UNITS.values()))
         self.relay_shaft_rpm = declare(self, 'relay_shaft_rpm', 0.0,
                                        'shaft speed of the relayed signal, rpm (0 = from '
                                        'the file)', 0.0, 60.0 * MAX_SHAFT_HZ)
@@ -118,6 +118,10 @@ class VibrationSource(Node):
             self.simulator = self._make_simulator()
         else:
             self.recording = self._load_recording()
+        # (a simulation is in m/s^2; a file whose units are not said is 'other', no guess)
+        codes = {name: code for code, name in chunks.UNITS.items()}
+        self.units_code = codes[units or ('m/s^2' if self.simulator is not None else
+                                          self.recording.units or 'other')]
         self._startup_point = self._live_point()  # (where to go back if the model fails)
         self.add_on_set_parameters_callback(self._on_parameters)
         accept_user_forms(self)
