@@ -23,6 +23,7 @@ import html
 import io
 import math
 from pathlib import Path
+import textwrap
 
 from bearing_health import signal as bh_signal
 from bearing_health.bearing import fault_frequencies
@@ -821,7 +822,8 @@ def _draw_panel(fig, spec, name, data):
 
 def _title(data):
     meta, summary = data['meta'], data['summary']
-    name = Path(meta['source']).name or 'recording'
+    # (the file's name, without the reader's notes in brackets: those are in the summary)
+    name = Path(meta['source'].split(' (', 1)[0]).name or 'recording'
     parts = [name]
     if meta['bearing']:
         parts.append(meta['bearing'])
@@ -834,7 +836,7 @@ def _title(data):
         verdict += f', {summary["defect_size_mm"]:.2f} mm'
         if summary.get('uncertainty_mm') is not None:
             verdict += f' +/- {summary["uncertainty_mm"]:.2f} mm'
-    return ' | '.join(parts) + '  --  ' + verdict
+    return textwrap.fill(' | '.join(parts) + '  --  ' + verdict, 125)
 
 
 def _compact_png(blob):
