@@ -559,8 +559,8 @@ def _off_speed_fits_better(off, decision, tolerance):
     the 1.5 x BPFO line reads inner race 19 dB at 2 % under the true speed, where its own
     comb 2 % off scores 27 dB.
     """
-    if off.fault_type == det.NONE or abs(off.scale - 1.0) <= tolerance:
-        return False
+    if off.fault_type in (det.NONE, decision.fault_type) or abs(off.scale - 1.0) <= tolerance:
+        return False  # (the same family further off: a larger slip, the fault it names)
     if decision.fault_type == det.NONE:
         return True
     return _best_score(off) >= _best_score(decision) + OFF_SPEED_BEATS_DB
