@@ -14,6 +14,7 @@ import re
 from bearing_health.bearing import BearingGeometry
 from bearing_health.errors import InputFormatError
 from bearing_health.recording import Recording, source_with_notes
+from bearing_health.signal import robust_sd
 import numpy as np
 
 CSV_TIME_NAMES = ('t', 'time', 'time_s', 'seconds')
@@ -339,9 +340,7 @@ def _rate_from_times(values, unit_s):
     quantum = max(_stamp_quantum(values[:4096]) or 0.0, _stamp_quantum(values[-4096:]) or 0.0,
                   4.0 * float(np.max(np.spacing(np.abs(ends)))))
     typical = float(np.median(np.diff(values[:block + 1])))
-    holes = np.concatenate([start + np.flatnonzero(np.diff(values[start:start + block + 1])
-                                                   > 1.5 * typical + 2.0 * quantum)
-                            for start in range(0, values.size - 1, block)])
+    holes = _holes(values, typical, quantum, block)
     note = ''
     rows = every
     if holes.size:
@@ -367,6 +366,33 @@ def _rate_from_times(values, unit_s):
             f'time stamps scatter up to {scatter / step:.3g} samples from uniform steps, more '
             f'than their {quantum * unit_s:.3g} s rounding: rate from the span'))))
     return 1.0 / (step * unit_s), note, rows
+
+
+def _holes(values, typical, quantum, block, reach=8):
+    """
+    Return the indices after which the stamps jump ahead and stay ahead: holes, not jitter.
+
+    A step over 1.5 x the typical one is a candidate; it is a hole when the median offset of
+    the ``reach`` stamps after it, from the line through the ``reach`` before it, exceeds half
+    a step and 5 x what the stamps' own jitter gives such a difference of medians (a jittering
+    stamp comes back; after a hole every stamp is late).
+    """
+    steps = [start + np.flatnonzero(np.diff(values[start:start + block + 1])
+                                    > 1.5 * typical + 2.0 * quantum)
+             for start in range(0, values.size - 1, block)]
+    candidates = np.concatenate(steps) if steps else np.zeros(0, dtype=int)
+    if candidates.size == 0:
+        return candidates
+    # Each stamp's jitter (robust, from the first block's steps); a median of ``reach``
+    # scatters by about 1.25 x that / sqrt(reach), a difference of two by sqrt(2) x more.
+    jitter = robust_sd(np.diff(values[:block + 1]) - typical) / math.sqrt(2.0)
+    limit = max(0.5 * typical, 5.0 * 1.25 * jitter * math.sqrt(2.0 / reach)) + 2.0 * quantum
+    lags = np.arange(1, reach + 1)
+    before = values[np.clip(candidates[:, None] - lags[None, :] + 1, 0, values.size - 1)]
+    after = values[np.clip(candidates[:, None] + lags[None, :], 0, values.size - 1)]
+    base = np.median(before + (lags[None, :] - 1) * typical, axis=1)  # (each moved to i)
+    late = np.median(after - lags[None, :] * typical, axis=1) - base
+    return candidates[late > limit]
 
 
 def _is_time_axis(values):

@@ -96,6 +96,23 @@ class Recording:
         np.savez_compressed(path, **arrays)
 
 
+UNIT_NAMES = {'m/s^2': 'm/s^2', 'm/s2': 'm/s^2', 'm/s/s': 'm/s^2', 'g': 'g'}
+
+
+def _units(archive, names, simulated):
+    """
+    Return the stored units as the chunk convention names them, or None when not said.
+
+    A stored name that is not one (``'G'`` is ``'g'``) is ``'other'``; a simulation saved
+    before units were stored is in m/s^2 (the simulator's).
+    """
+    if 'units' not in names:
+        return 'm/s^2' if simulated else None
+    flat = np.asarray(archive['units']).reshape(-1)
+    text = str(flat[0]).strip().lower() if flat.size == 1 else ''
+    return UNIT_NAMES.get(text, 'other')
+
+
 def one_number(value):
     """Return a stored value of size 1 (any shape) as a float (NaN kept), else None."""
     flat = np.asarray(value).reshape(-1)
@@ -171,7 +188,7 @@ def load_npz_recording(path, channel=None):
                 bearing=bearing, defect=defect, truth=truth,
                 start_time_s=_scalar(archive, 'start_time_s', path) or 0.0,
                 channel=str(archive['channel']) if 'channel' in names else channel,
-                source=str(path), units=str(archive['units']) if 'units' in names else None)
+                source=str(path), units=_units(archive, names, truth or defect is not None))
         except BearingHealthError:
             raise
         except (ValueError, TypeError, KeyError, OSError, EOFError, zipfile.BadZipFile,

@@ -134,12 +134,15 @@ def _stored_rpm(data, names, record=None):
     """
     Return the shaft speed (rpm) stored as ``rpm``, ``shaft_rpm`` or ``<record>RPM``, or None.
 
-    With several records in the file (``record`` given), only that record's (X098RPM for
-    X098_DE_time): another record's speed is not it. An unreadable value counts as absent.
+    ``record`` (X098 for X098_DE_time) when the file holds several records: only that record's
+    speed, as another record's is not it. An unreadable value counts as absent.
     """
-    keys = [k for k in names if k.upper().endswith('RPM')]
-    if record is not None:
-        keys = [k for k in keys if k.upper() == f'{record.upper()}RPM']
+    def is_speed(name):
+        cwru = re.match(r'^(X?\d+)RPM$', name, re.IGNORECASE)
+        if record is not None:
+            return bool(cwru) and cwru.group(1).upper() == record.upper()
+        return bool(cwru) or name.lower() in ('rpm', 'shaft_rpm')
+    keys = [k for k in names if is_speed(k)]
     return _rpm_value(data[keys[0]]) if keys else None
 
 
@@ -182,8 +185,9 @@ def _read_npz_archive(path, archive, channel):
     if recording.shaft_hz is None:  # (as a .mat stores it: rpm, X097RPM)
         records = {m.group(1) for m in map(CWRU_KEY.match, names) if m}
         match = CWRU_KEY.match(key or '')
-        rpm = _stored_rpm(archive, names, match.group(1) if match and len(records) > 1
-                          else None)
+        rpm = None
+        if len(records) <= 1 or match:  # (several records and a key of none: no speed)
+            rpm = _stored_rpm(archive, names, match.group(1) if len(records) > 1 else None)
         recording.shaft_hz = None if rpm is None else rpm / 60.0
     return recording
 

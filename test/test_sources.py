@@ -271,6 +271,14 @@ def test_csv_time_column_with_a_hole_is_never_spliced(tmp_path, fmt):
     assert rec.fs_hz == pytest.approx(fs_hz, rel=1e-5)
     np.testing.assert_allclose(rec.signal, x[:12000], rtol=1e-8)
     assert '1 hole (up to 0.1 s)' in rec.source and 'samples 0-11999 of 20000' in rec.source
+    # Stamps that only jitter (0.3 of a step) have no hole: the whole column, at its rate.
+    t = np.sort(np.arange(20000) / fs_hz
+                + np.random.default_rng(1).normal(scale=0.3 / fs_hz, size=20000))
+    np.savetxt(path, np.column_stack([t, x]), delimiter=',', fmt=['%.9f', '%.9g'],
+               header='time,accel', comments='')
+    rec = sources.read_input(path)
+    assert rec.signal.size == 20000 and 'hole (' not in rec.source and 'scatter' in rec.source
+    assert rec.fs_hz == pytest.approx(fs_hz, rel=1e-4)
 
 
 def test_csv_rows_wider_than_the_header_and_a_missing_channel_is_one_clear_error(tmp_path):
@@ -401,6 +409,24 @@ def test_npz_speed_stored_in_rpm_as_a_mat_has_it(tmp_path, speed_key):
     np.savez(path, X098_DE_time=-np.arange(100.0), X099_DE_time=np.arange(100.0),
              X099RPM=1772.0, fs_hz=12000.0)
     assert sources.read_input(path, channel='X098_DE_time').shaft_hz is None
+
+
+def test_npz_speed_keys_are_the_documented_ones(tmp_path):
+    path = tmp_path / 'b.npz'
+    np.savez(path, DE=np.arange(100.0), fs_hz=12000.0, max_rpm=3600.0)
+    assert sources.read_input(path).shaft_hz is None  # (no speed of this shaft)
+
+
+@pytest.mark.parametrize('stored, read', [('G', 'g'), ('m/s2', 'm/s^2'), ('volts', 'other'),
+                                          (None, None)])
+def test_npz_units_are_read_as_the_chunk_convention_names_them(tmp_path, stored, read):
+    path = tmp_path / 'u.npz'
+    extra = {} if stored is None else {'units': stored}
+    np.savez(path, signal=np.arange(100.0), fs_hz=1000.0, **extra)
+    assert sources.read_input(path).units == read
+    # A simulation saved before units were stored is in the simulator's m/s^2.
+    np.savez(path, signal=np.arange(100.0), fs_hz=1000.0, truth_exit_times_s=np.ones(3))
+    assert sources.read_input(path).units == 'm/s^2'
 
 
 def test_mat_v73_is_one_clear_error(tmp_path):

@@ -120,8 +120,8 @@ class VibrationSource(Node):
             self.recording = self._load_recording()
         # (a simulation is in m/s^2; a file whose units are not said is 'other', no guess)
         codes = {name: code for code, name in chunks.UNITS.items()}
-        self.units_code = codes[units or ('m/s^2' if self.simulator is not None else
-                                          self.recording.units or 'other')]
+        self.units_code = codes.get(units or ('m/s^2' if self.simulator is not None else
+                                              self.recording.units), 2)
         self._startup_point = self._live_point()  # (where to go back if the model fails)
         self.add_on_set_parameters_callback(self._on_parameters)
         accept_user_forms(self)
