@@ -148,6 +148,8 @@ class Estimate:
             out[key] = _clean(getattr(self, key))
         for key, value in self.extra.items():
             out[key] = _clean(value)
+        if self.bearing is not None:  # (the geometry used: a replay needs it)
+            out['bearing'] = _clean(self.bearing.to_dict())
         return out
 
 
@@ -296,6 +298,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                   rel_db=rel_db)
     if wrong_speed is not None:
         return _wrong_speed(wrong_speed, notes, result)
+    slipped = None  # (the same family's stronger comb further off: its line is the fault's)
     if opt.off_speed_tolerance > opt.speed_tolerance:
         known = tuple(f for f, _ in decision.synchronous)
         off = max((_detect(spectrum_b, bearing, shaft_hz, opt.off_speed_tolerance,
@@ -303,6 +306,9 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                    for _, _, spectrum_b in decisions), key=_best_score)
         if _off_speed_fits_better(off, decision, opt.speed_tolerance):
             return _off_speed(off, shaft_hz, opt.speed_tolerance, notes, result, decision)
+        if off.fault_type == decision.fault_type != det.NONE and \
+                _best_score(off) > _best_score(decision):
+            slipped = off
         if decision.fault_type == det.NONE:
             drift = _speed_drift(whitened, fs, kurt.band_hz, bearing, shaft_hz, max_env_hz,
                                  opt)
@@ -325,7 +331,7 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
         return _octave_speed(decision, octave, shaft_hz, notes, result)
     result.fault_detected = True
     result.level = LEVEL_WARN
-    bpfo = decision.fundamental_hz
+    bpfo = (slipped or decision).fundamental_hz
     result.bpfo_hz = bpfo
     # Operating speed as the cage sees it (slip included): from the located BPFO.
     shaft_eff = shaft_hz * bpfo / ff.bpfo_hz
@@ -568,7 +574,7 @@ def _off_speed_fits_better(off, decision, tolerance):
 
 def _off_speed(found, shaft_hz, tolerance, notes, result, within=None):
     """
-    Warn of a clear fault comb found only beyond the speed tolerance: the speed looks wrong.
+    Warn of a clear fault comb beyond the speed tolerance over what is within: a wrong speed.
 
     Nothing stands out within +-``tolerance`` of the kinematic lines at the given speed, or
     only a reading ``within`` (a Detection) that the wider search's comb beats
@@ -671,17 +677,15 @@ def _speed_drift(whitened, fs, band_hz, bearing, shaft_hz, max_env_hz, opt):
                      bearing, shaft_hz, opt.off_speed_tolerance, opt.detection_threshold_db)
              for k in range(DRIFT_STRETCHES)]
     strong = opt.detection_threshold_db + OFF_SPEED_MARGIN_DB
-    kinds = [d.fault_type for d in found if d.fault_type != det.NONE]
-    if not kinds:
-        return None
-    kind = Counter(kinds).most_common(1)[0][0]  # (a tie: the first stretch's, not a hash's)
-    same = [d for d in found if d.fault_type == kind]
-    if len(same) < 3:
-        same = [d for d in same if d.scores[kind].score_db >= strong]
-    scales = [d.scale for d in same]
-    if len(scales) < 2 or max(scales) - min(scales) <= opt.speed_tolerance:
-        return None
-    return [d if any(d is kept for kept in same) else None for d in found]
+    kinds = Counter(d.fault_type for d in found if d.fault_type != det.NONE)
+    for kind, _ in kinds.most_common():  # (a tie: the first stretch's, not a hash's)
+        same = [d for d in found if d.fault_type == kind]
+        if len(same) < 3:
+            same = [d for d in same if d.scores[kind].score_db >= strong]
+        scales = [d.scale for d in same]
+        if len(scales) >= 2 and max(scales) - min(scales) > opt.speed_tolerance:
+            return [d if any(d is kept for kept in same) else None for d in found]
+    return None
 
 
 def _varying_speed(drift, shaft_hz, notes, result):

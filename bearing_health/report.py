@@ -106,7 +106,8 @@ def estimator_evidence(recording, estimate, summary=None, bearing=None):
     When the estimate carries them (``estimate.evidence`` with ``entry_times_s``,
     ``exit_times_s``, ``whitened``...) they are used as they are. Otherwise (its JSON dict,
     say) the estimate is made again on the recording at its shaft speed and load, on
-    ``bearing`` (:func:`bearing_health.estimator.estimate_recording`: one pipeline), and
+    ``bearing`` or the one the dict names (:func:`bearing_health.estimator.estimate_recording`:
+    one pipeline, default options), and
     ``consistent`` says whether that reproduces its ``passes_used`` and gap (the report shows
     it).
 
@@ -125,6 +126,9 @@ def estimator_evidence(recording, estimate, summary=None, bearing=None):
     sized = summary.get('fault_type') == 'outer_race' and (summary.get('passes_used') or 0) > 0
     if not own:
         source = 'replayed'
+        if bearing is None and isinstance(summary.get('bearing'), dict):
+            from bearing_health.bearing import BearingGeometry
+            bearing = BearingGeometry.from_dict(summary['bearing'])
         if sized:
             again = estimator.estimate_recording(
                 recording, bearing=bearing, shaft_hz=finite_or_none(summary.get('shaft_hz')),
@@ -801,9 +805,9 @@ def draw_summary(ax, data):
                 va='top', color='0.2')
 
 
-def _wrap(text, width):
-    import textwrap
-    return '\n'.join(textwrap.wrap(text, width)[:3])
+def _wrap(text, width, lines=3):
+    """Return ``text`` wrapped to ``width`` characters, at most ``lines`` lines."""
+    return '\n'.join(textwrap.wrap(text, width)[:lines])
 
 
 PANELS = (('raw', draw_raw), ('processed', draw_processed), ('spectrum', draw_spectrum),
@@ -820,10 +824,20 @@ def _draw_panel(fig, spec, name, data):
         dict(PANELS)[name](fig.add_subplot(spec), data)
 
 
+def _source_path(source):
+    """Return ``source`` without the reader's notes in brackets (the path they follow)."""
+    # (a path may hold ' (' itself: the notes begin where the part before them exists)
+    at = source.find(' (')
+    while at >= 0:
+        if Path(source[:at]).exists():
+            return source[:at]
+        at = source.find(' (', at + 2)
+    return source
+
+
 def _title(data):
     meta, summary = data['meta'], data['summary']
-    # (the file's name, without the reader's notes in brackets: those are in the summary)
-    name = Path(meta['source'].split(' (', 1)[0]).name or 'recording'
+    name = Path(_source_path(meta['source'])).name or 'recording'
     parts = [name]
     if meta['bearing']:
         parts.append(meta['bearing'])
@@ -836,7 +850,7 @@ def _title(data):
         verdict += f', {summary["defect_size_mm"]:.2f} mm'
         if summary.get('uncertainty_mm') is not None:
             verdict += f' +/- {summary["uncertainty_mm"]:.2f} mm'
-    return textwrap.fill(' | '.join(parts) + '  --  ' + verdict, 125)
+    return _wrap(' | '.join(parts) + '  --  ' + verdict, 125)
 
 
 def _compact_png(blob):

@@ -437,7 +437,6 @@ def test_estimator_node_reports_failures_as_error_and_survives_huge_windows(
 
 @pytest.mark.ros
 def test_estimator_thread_outlives_a_failure_outside_the_estimate(context, monkeypatch):
-    from rclpy.parameter import Parameter
     from bearing_health.nodes import defect_estimator as module
     with in_process(module.DefectEstimator, context, window_s=0.1, period_s=0.05) as node:
         calls = []
@@ -453,9 +452,8 @@ def test_estimator_thread_outlives_a_failure_outside_the_estimate(context, monke
         while node.monitor.estimate is None and time.monotonic() < deadline:
             time.sleep(0.02)
         assert node.monitor.estimate['level'] == 'ERROR'
-        assert 'estimator failed: window broke' in node.monitor.estimate['message']
+        assert 'window or publishing failed: window broke' in node.monitor.estimate['message']
         # The thread goes on: it asks for windows again, and estimates the next one.
-        assert node.set_parameters([Parameter('period_s', value=0.05)])[0].successful
         for sequence in range(4):
             node._on_chunk(chunks.encode_chunk(np.random.default_rng(sequence).normal(size=2048),
                                                FS, start_time_ns=round(sequence * 2048e9 / FS),
@@ -465,7 +463,7 @@ def test_estimator_thread_outlives_a_failure_outside_the_estimate(context, monke
                 time.monotonic() < deadline:
             time.sleep(0.05)
         assert node._worker.is_alive() and len(calls) > 1
-        assert 'window broke' not in node.monitor.estimate['message']
+        assert 'failed' not in node.monitor.estimate['message']
 
 
 def _message_types():

@@ -169,7 +169,7 @@ def test_an_estimate_read_back_as_its_dict_is_replayed_by_the_estimator(simulate
     # speed and load) and matches the events the estimate itself had.
     recording, estimate, _ = simulated
     summary = json.loads(json.dumps(estimate.to_dict()))
-    evidence = report.estimator_evidence(recording, summary, bearing=preset('6205'))
+    evidence = report.estimator_evidence(recording, summary)  # (its bearing from the dict)
     assert evidence['source'] == 'replayed' and evidence['consistent']
     np.testing.assert_allclose(evidence['exit_times_s'], estimate.evidence['exit_times_s'])
     summary['passes_used'] += 1  # an estimate the recording does not give

@@ -247,15 +247,15 @@ class DefectEstimator(Node):
             try:
                 self._estimate_next_window()
             except Exception as error:  # noqa: B902 - the thread outlives any one window
-                result = self._failed(error)
+                result = self._failed(error, 'window or publishing')
                 with self._lock:
                     self.monitor.estimate_ready(result, time.monotonic())
 
-    def _failed(self, error):
-        """Log ``error`` and return its result: ERROR, as an unanalysed window is no health."""
+    def _failed(self, error, what='estimator'):
+        """Log ``error`` (at most every 5 s) and return its ERROR result: no health known."""
         result = {'fault_detected': False, 'level': LEVEL_ERROR,
-                  'message': f'estimator failed: {error}'}
-        self.get_logger().error(result['message'])
+                  'message': f'{what} failed: {error}'}
+        self.get_logger().error(result['message'], throttle_duration_sec=5.0)
         return result
 
     def _estimate_next_window(self):
