@@ -1240,6 +1240,10 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
         evidence['freq_ratio_log_sd_long'] = sd_l
         lp_vote = None
         need_support = False
+        # More shift than the longer hypothesis allows: the pair is no shaft mode, and a
+        # fixed-mode fit of the same windows is no reading of one either (an outside
+        # simulator's 1.28 mm spall: linear prediction 1.77 x, the fit 1.55 x, read 19 mm).
+        spurious = lr_m < SPURIOUS_FACTOR * lr_l
         short_gap = cycles_gap <= cycles_rest
         lp_modes = (f_rest, f_gap)
         if sep < 0.03:
@@ -1277,7 +1281,7 @@ def decide_aliasing(signal, fs_hz, bearing, shaft_hz, load_n, gap_angle_rad, exi
             evidence['freq_vote_short'] = (float('nan') if lp_vote.score is None
                                            else lp_vote.score)
             freq_note = lp_vote.note
-        if sep >= 0.03:
+        if sep >= 0.03 and not spurious:
             # The fixed-mode fit of the shorter state's windows: a second reading of the same
             # ratio, and the only one when the windows are too short for linear prediction.
             free, short_note = _short_window_decision(

@@ -537,6 +537,25 @@ def test_a_ratio_whose_model_orders_span_both_hypotheses_decides_nothing(cases, 
     assert decision.evidence['model_orders_disagree'] == 1.0
 
 
+def test_a_spurious_mode_pair_leaves_the_fixed_mode_fit_no_decision(cases, monkeypatch):
+    # Linear prediction reading more shift than the longer hypothesis allows has paired no
+    # shaft mode; the fixed-mode fit of the same windows then decides nothing either (an
+    # outside simulator's 1.28 mm spall: 1.77 x and 1.55 x the longer shift, read 19 mm).
+    monkeypatch.setattr(aliasing_module, '_rest_burst', lambda *args, **kw: None)
+    case = cases['long']
+    measure = aliasing_module._frequency_ratio
+
+    def over_shifted(*args, **kw):
+        ratio, f_rest, f_gap, orders, blocks, dampings = measure(*args, **kw)
+        low = 0.4  # far past 1.6 x the longer prediction's log shift
+        return low, f_rest, low * f_rest, [low] * len(orders), [low] * len(blocks), dampings
+
+    monkeypatch.setattr(aliasing_module, '_frequency_ratio', over_shifted)
+    decision = case.decide(element_jitter=False)
+    assert decision.beyond_one_spacing is None
+    assert 'short_window_ratio_measured' not in decision.evidence
+
+
 def test_a_shorter_reading_against_an_entry_leaning_to_the_next_exit_decides_nothing(
         cases, monkeypatch):
     # The frequency ratio reads 'shorter'; an entry window that keeps the next element's time
