@@ -288,36 +288,52 @@ def _arrivals(energy, onset, stop, level, valley=0.5):
     return out
 
 
-def _past_sidelobes(energy, parts, stop, kernel, factor=2.0):
+def _past_sidelobes(burst, parts, factor=2.0):
     """
     Index of the first of ``parts`` (:func:`_arrivals`) that is no band-kernel sidelobe.
 
-    ``kernel`` is the band kernel's squared envelope (peak 1 at its centre): a zero-phase band
-    repeats a strong arrival a few samples ahead at a few % of its power. An arrival weaker than
-    ``factor`` times what the later samples (to ``stop``) put on its peak that way is skipped;
+    A zero-phase band repeats a strong arrival a few samples ahead at a few % of its power
+    (``burst.kernel``, the band kernel's squared envelope). An arrival weaker than ``factor``
+    times what the later burst puts on its peak that way (:func:`_above_spread`) is skipped;
     the last arrival is never skipped.
     """
+    energy = burst.energy
     for k, ((start, _, _), (following, _, _)) in enumerate(zip(parts[:-1], parts[1:])):
         lo = int(math.floor(start)) + 1
         hi = int(math.floor(following)) + 1
         top = lo + int(np.argmax(energy[lo:hi]))
-        if _above_spread(energy, top, hi, stop, kernel, factor):
+        if _above_spread(burst, top, hi, factor):
             return k
     return len(parts) - 1
 
 
-def _above_spread(energy, top, start, stop, kernel, factor):
+def _above_spread(burst, top, start, factor):
     """
-    Whether ``energy[top]`` stands ``factor`` x above what ``energy[start:stop + 1]`` spreads.
+    Whether ``energy[top]`` stands ``factor`` x above what the burst from ``start`` spreads.
 
-    A zero-phase band spreads each sample ahead of itself by the band kernel's squared
-    envelope ``kernel`` (peak 1 at its centre); nothing after ``top``: True.
+    A zero-phase band spreads each impulse ahead of itself by the band kernel's squared
+    envelope (peak 1 at its centre); only the power over the noise floor is spread (the mean
+    squared envelope is the signal's plus the noise's). The spread is bounded by the largest
+    sample from ``start`` to the burst's peak times the kernel, and by the burst's impulses
+    from ``start`` on (:func:`_impulses`) adding in amplitude: a re-stress and its bounce a few
+    samples apart keep their carrier phase from pass to pass, so their sidelobes can add
+    coherently in the pass average (2 mm at 3000 rpm and 500 N: a bump 7 samples ahead of the
+    first touch stood 2.7 x over the largest single spread, 1.3 x over the coherent sum, and
+    was read as the exit, 0.11 ms early). Nothing after ``top``: True.
     """
-    later = np.arange(start, stop + 1)
+    energy, kernel, base = burst.energy, burst.kernel, burst.base
+    later = np.arange(start, burst.stop + 1)
     if later.size == 0:
         return True
+    excess = float(energy[top] - base)
+    if not excess > 0.0:
+        return False
     lags = np.clip(kernel.size // 2 + top - later, 0, kernel.size - 1)
-    return bool(energy[top] >= factor * float(np.max(energy[later] * kernel[lags])))
+    spread = float(np.max((energy[later] - base) * kernel[lags]))
+    centre_lags = np.arange(kernel.size, dtype=float) - kernel.size // 2
+    coherent = sum(math.sqrt(power * np.interp(top - t, centre_lags, kernel, 0.0, 0.0))
+                   for t, power in _impulses(burst, start, excess) if t >= start) ** 2
+    return excess >= factor * max(spread, coherent)
 
 
 class _Burst(NamedTuple):
@@ -453,8 +469,7 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
     if not (at_release or at_entry):
         return k, None
     if k + 1 < len(parts) and parts[k][1] < max(part[1] for part in parts[k + 1:]):
-        return k + 1 + _past_sidelobes(burst.energy, parts[k + 1:], burst.stop,
-                                       burst.kernel), None
+        return k + 1 + _past_sidelobes(burst, parts[k + 1:]), None
     return k, release + tolerance if at_release else None
 
 
@@ -490,7 +505,7 @@ def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
         while end < hi and energy[end] > level:
             end += 1
         top = i + int(np.argmax(energy[i:end]))
-        if _above_spread(energy, top, spread_from, burst.stop, burst.kernel, factor):
+        if _above_spread(burst, top, spread_from, factor):
             return sig.rising_crossing(energy, i, level)
         i = end
     return None
@@ -839,7 +854,7 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     burst = _Burst(ens_hi, i_peak, base_hi, _band_kernel(min(n, 1 << 12), fs_hz, timing_band),
                    opt.exit_lead_correction, opt.exit_deconvolve,
                    _arrivals(ens_hi, burst_i, i_peak, level_hi))
-    exit_k = _past_sidelobes(ens_hi, burst.parts, i_peak, burst.kernel)
+    exit_k = _past_sidelobes(burst, burst.parts)
     exit_i = _exit_onset(burst, exit_k)
     # Entry: the complex low-band ensemble (coherent average) before the exit onset.
     guard_n = max(1, int(round(0.5 / entry_band[1] * fs_hz)))

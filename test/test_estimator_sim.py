@@ -313,3 +313,20 @@ def test_a_speed_that_varies_over_the_record_is_said_not_ok():
     # A healthy bearing on the same ramp stays OK; a steadier one is sized as before.
     assert estimate_recording(ramp(0.0, 1872.0)).level == 'OK'
     assert estimate_recording(ramp(2.0, 1836.0)).defect_size_mm == pytest.approx(2.0, rel=0.1)
+
+
+def test_a_longer_record_reads_the_same_size():
+    # 2 mm at 3000 rpm and 500 N: with 357 passes instead of 178 the ensemble's noise falls
+    # and a bump 7 samples ahead of the first exit touch (the touch's and the bounce's band
+    # sidelobes adding in amplitude) crossed the onset level: the exit read 0.11 ms early,
+    # 1.41 mm. More passes must not move the size.
+    def size(duration_s):
+        params = dynamics.SimulationParams(defect=OuterRaceDefect.from_mm(2.0, 0.3),
+                                           shaft_rpm=3000.0, radial_load_n=500.0,
+                                           slip_fraction=0.01, snr_db=SNR_DB, seed=1)
+        res = estimate_recording(dynamics.simulate(params, duration_s), decide_aliasing=False)
+        return res.defect_size_mm
+
+    short, long_ = size(1.0), size(2.0)
+    assert long_ == pytest.approx(short, rel=0.03)
+    assert long_ == pytest.approx(2.0, rel=0.05)

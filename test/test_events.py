@@ -148,7 +148,8 @@ def _kernel_burst(peaks, size=256):
 def _first_real_onset(energy, kernel, level, stop):
     onset = ev._burst_onset(energy, 0, stop, level, 10)
     parts = ev._arrivals(energy, onset, stop, level)
-    return onset, parts[ev._past_sidelobes(energy, parts, stop, kernel)][0]
+    burst = ev._Burst(energy, stop, 0.0, kernel, 1.0, True, parts)
+    return onset, parts[ev._past_sidelobes(burst, parts)][0]
 
 
 def test_a_kernel_sidelobe_is_no_onset_but_a_first_touch_is():
