@@ -144,7 +144,8 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     k = first_own_excursion(trace, first, pivot_n, stop + 1)
     if k is None:
         raise SignalError('no de-stress excursion in the coherent ensemble')
-    z = math.copysign(1.0, y[k]) * y
+    hump_sign = math.copysign(1.0, y[k])
+    z = hump_sign * y
     if broad_check:
         # A long, shallow de-stress can stay under the level while the swing of opposite sign
         # that ends it does not: look for a sustained excursion of the other sign within one
@@ -160,13 +161,25 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
             if means.size and means.max() > limit:
                 # The strongest such window holds the hump; its peak seeds the edge reading.
                 j = lo + int(np.argmax(means))
-                k, z = j + int(np.argmax(-z[j:j + span])), -z
-    # The hump's first peak, then its leading edge extrapolated to zero through its quarter
-    # and half heights: the load falls from the entry corner with a rate rising linearly
-    # from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset; physics.md A3).
+                k, hump_sign = j + int(np.argmax(-z[j:j + span])), -hump_sign
+    # The exit's echo through the high-pass is no part of the hump's edges: an exit with net
+    # area (the textbook exp x sin on a 3.5 kHz mode) lays a shelf of the hump's sign ahead of
+    # itself, on which the quarter height had been read 15 samples early (a 0.3 ms gap read
+    # 0.57 ms).
+    z = hump_sign * (y - high_passed_from(trace, stop + 1))
+    # The hump's first peak, then its leading edge extrapolated to its onset through its
+    # quarter and half heights over the level just before it (the median over two pivots
+    # ending a pivot before the first excursion: the hump's own echo through the high-pass
+    # is no part of its height): the load falls from the entry corner with a rate rising
+    # linearly from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset;
+    # physics.md A3).
     peak = k
     while peak + 1 < stop and z[peak + 1] >= z[peak]:
         peak += 1
+    lo = max(start, k - 3 * pivot_n)
+    before = z[lo:max(lo + 1, k - pivot_n)]
+    base = float(np.clip(np.median(before), -0.5 * z[peak], 0.5 * z[peak]))
+    z = z - base
     edges = []
     for fraction in (0.25, 0.5):
         edge_level = fraction * z[peak]

@@ -81,6 +81,24 @@ def test_a_textbook_short_gap_is_read_from_its_own_entry(gap_s):
         assert res.extra['gap_ms'] * 1e-3 == pytest.approx(gap_s, abs=5.0 / fs)
 
 
+@pytest.mark.parametrize('resonance_hz', [3500.0, 5000.0])
+def test_a_textbook_gap_on_a_resonance_inside_the_entry_band(resonance_hz):
+    # One structural resonance at 3.5-5 kHz, inside the entry band: the exit's ringing there
+    # has a net area whose echo through the entry trace's high-pass lays a shelf of the
+    # hump's sign ahead of the exit; the hump's edges read on it put a 0.3 ms gap 22-31
+    # samples long at 3.5 kHz (4-9 at 5 kHz). Read over the level before the hump, less the
+    # exit's echo: within 2.4 samples.
+    bearing = preset('6205')
+    fs = 51200.0
+    gap_s = 3e-4
+    for seed in (1, 2, 3):
+        x, _, _ = textbook_signal(fs, 1.5, fault_frequencies(bearing, SHAFT_HZ).bpfo_hz,
+                                  gap_s, entry_share=0.3, seed=seed, resonance_hz=resonance_hz)
+        res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=SHAFT_HZ,
+                                           bearing=bearing), decide_aliasing=False)
+        assert res.extra['gap_ms'] * 1e-3 == pytest.approx(gap_s, abs=3.0 / fs)
+
+
 def test_exit_impulses_without_an_entry_are_not_sized():
     # No de-stress at all, only textbook exit impulses: their pre-echo through the high-pass
     # had been sized 3.4-4.5 mm at ERROR.
