@@ -28,14 +28,16 @@ CWRU = {  # file: (rpm, fs_hz, EDM diameter in mm or None)
 }
 
 
+GRID_SEEDS = (1, 2, 3)  # noise and slip draws of the simulated grid (the table: the first)
+
+
 def _data_dir():
     return Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'cwru'
 
 
 def _simulated(args):
     try:
-        from bearing_health.defect import OuterRaceDefect
-        from bearing_health.dynamics import SimulationParams, simulate
+        from bearing_health import dynamics  # noqa: F401 - the simulator is optional here
     except ImportError as error:
         print(f'simulated grid: skipped ({error})')
         return
@@ -51,18 +53,11 @@ def _simulated(args):
     print('simulated 6205 spalls (0.3 mm deep, 1 % slip, 15 dB SNR): size (mm) and error (%)')
     print(f'  {"L mm":>5} {"rpm":>5} {"load N":>6} {"corrected":>14} {"baseline":>14}  note')
     for length, rpm, load in itertools.product(lengths, speeds, loads):
-        params = SimulationParams(defect=OuterRaceDefect.from_mm(length, 0.3), shaft_rpm=rpm,
-                                  radial_load_n=load, slip_fraction=0.01, snr_db=15.0, seed=1)
-        duration = max(0.5, 40.0 / (rpm / 60.0 * 3.58))
-        try:
-            rec = simulate(params, duration)
-        except Exception as error:  # noqa: B902 - report and go on with the grid
-            print(f'  {length} mm {rpm:g} rpm {load:g} N: simulation failed ({error})')
+        row, res = _grid_case(length, rpm, load, GRID_SEEDS[0], spacing_mm)
+        if row is None:
+            print(f'  {length} mm {rpm:g} rpm {load:g} N: simulation failed ({res})')
             continue
-        res = estimate_recording(rec)
-        rows.append((length, rpm, load, res.defect_size_mm, res.defect_size_mm_baseline,
-                     res.beyond_one_spacing, length > spacing_mm,
-                     _timing_errors_ms(res, rec.truth)))
+        rows.append(row)
         corr = (f'{res.defect_size_mm:5.2f} ({100 * (res.defect_size_mm / length - 1):+4.0f})'
                 if np.isfinite(res.defect_size_mm) else '  not sized   ')
         base = (f'{res.defect_size_mm_baseline:5.2f} '
@@ -103,6 +98,65 @@ def _simulated(args):
         right = sum(r[5] == r[6] for r in decided)
         print(f'  aliasing decision correct: {right}/{len(decided)} away from the boundary '
               f'(bearing_health.aliasing; goal >= 95 %)')
+    if not args.quick:
+        _other_seeds(rows, lengths, speeds, loads, spacing_mm)
+
+
+def _grid_case(length_mm, rpm, load_n, seed, spacing_mm):
+    """
+    Simulate and estimate one grid case: ``(row, result)``, or ``(None, error)``.
+
+    The row is ``(length, rpm, load, corrected, baseline, beyond, truly beyond, timing)``.
+    """
+    from bearing_health.defect import OuterRaceDefect
+    from bearing_health.dynamics import SimulationParams, simulate
+    params = SimulationParams(defect=OuterRaceDefect.from_mm(length_mm, 0.3), shaft_rpm=rpm,
+                              radial_load_n=load_n, slip_fraction=0.01, snr_db=15.0, seed=seed)
+    try:
+        rec = simulate(params, max(0.5, 40.0 / (rpm / 60.0 * 3.58)))
+    except Exception as error:  # noqa: B902 - report and go on with the grid
+        return None, error
+    res = estimate_recording(rec)
+    return (length_mm, rpm, load_n, res.defect_size_mm, res.defect_size_mm_baseline,
+            res.beyond_one_spacing, length_mm > spacing_mm,
+            _timing_errors_ms(res, rec.truth)), res
+
+
+def _other_seeds(rows, lengths, speeds, loads, spacing_mm):
+    """
+    Print the 1-4 mm figures of the grid on its other noise and slip draws, and pooled.
+
+    One draw's speed-bias spread moves by several % with the seed (a few cases at 300 rpm
+    read a floor landing or a first touch, whichever the noise favours): the pooled figure
+    over :data:`GRID_SEEDS` is the steadier one.
+    """
+    cases = itertools.product(lengths, speeds, loads)
+    within = [case for case in cases if 1.0 <= case[0] <= 4.0]
+    pooled = [r for r in rows if 1.0 <= r[0] <= 4.0]
+    print(f'  the 1-4 mm cases on other noise and slip draws (seeds {GRID_SEEDS}): '
+          'corrected MAE, speed-bias spread and per-speed bias (%)')
+    for seed in GRID_SEEDS:
+        if seed == GRID_SEEDS[0]:
+            seed_rows = pooled[:]
+        else:
+            seed_rows = [row for row in (_grid_case(*case, seed, spacing_mm)[0]
+                                         for case in within) if row is not None]
+            pooled += seed_rows
+        _seed_line(f'seed {seed}', seed_rows, speeds)
+    _seed_line('pooled', pooled, speeds)
+    low, high = _spread_interval([r for r in pooled if np.isfinite(r[3])], speeds)
+    print(f'  pooled speed-bias spread resampled: {low:.1f}-{high:.1f} % (16-84 %)')
+
+
+def _seed_line(label, rows, speeds):
+    """Print one line: sized count, corrected MAE, speed-bias spread and per-speed biases."""
+    sized = [r for r in rows if np.isfinite(r[3])]
+    errors = {rpm: [100 * (r[3] / r[0] - 1) for r in sized if r[1] == rpm] for rpm in speeds}
+    biases = {rpm: np.mean(e) for rpm, e in errors.items() if e}
+    mae = np.mean([abs(100 * (r[3] / r[0] - 1)) for r in sized]) if sized else float('nan')
+    per_speed = ' '.join(f'{rpm:.0f}:{bias:+.1f}' for rpm, bias in biases.items())
+    print(f'  {label:>8}: {len(sized)}/{len(rows)} sized, MAE {mae:.1f} %, spread '
+          f'{np.ptp(list(biases.values())):.1f} %  ({per_speed})')
 
 
 def _timing_errors_ms(res, truth):
