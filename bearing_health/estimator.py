@@ -354,14 +354,20 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     pivot_s = (sizing.corner_angle_rad(bearing, defl.approach_m)
                / cage_speed_rad_s(bearing, shaft_eff))
     try:
-        release_s = None
+        release_s = release_min_s = None
         if opt.entry_marker == 'onset':  # the release time counts from the de-stress onset
             release_s = sizing.release_time_s(bearing, shaft_eff, defl,
                                               math.radians(opt.defect_angle_from_load_deg),
                                               opt.shaft_mass_kg)
+            # (Without the inner ring's push the element leaves once the corner clears its
+            # outer contact's overlap: the earliest release.)
+            release_min_s = (sizing.corner_angle_rad(bearing, defl.approach_m
+                                                     * (1.0 - defl.inner_share))
+                             / cage_speed_rad_s(bearing, shaft_eff))
         events = ev.detect_events(x, fs, 1.0 / bpfo,
                                   ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s,
-                                                  release_s=release_s),
+                                                  release_s=release_s,
+                                                  release_min_s=release_min_s),
                                   whitened=whitened, impact_band_hz=kurt.band_hz,
                                   spectrum=spectrum)
     except SignalError as error:

@@ -73,7 +73,8 @@ class EventOptions:
     merged with the bounce that follows). ``release_s``: the path model's time from the
     de-stress onset to the element's release from the entry corner
     (:func:`bearing_health.sizing.release_time_s`); a weak arrival there that opens the exit
-    burst is skipped (None: no check).
+    burst is skipped (None: no check); ``release_min_s``: the earliest such release, the
+    pivot over the outer contact's approach alone (None: ``release_s``).
     ``min_gap_samples``: shortest gap that the sample rate resolves. ``leakage_factor``: how
     far (power ratio) low-band activity before the exit must exceed what the exit burst itself
     puts there through the zero-phase band kernel to count as a de-stress candidate (10 dB).
@@ -105,6 +106,7 @@ class EventOptions:
     exit_lead_correction: float = 1.0
     exit_deconvolve: bool = True
     release_s: float = None
+    release_min_s: float = None
     low_band_cycles: float = 2.0
     entry_peak_fraction: float = 0.1
     min_gap_samples: float = 3.0
@@ -445,7 +447,7 @@ def _first_impulse_fraction(burst, k, ratio=4.0, grid=48):
     return float(shares[j - 1] * (shares[j] / shares[j - 1]) ** f)
 
 
-def _past_release(k, exit_i, entry_i, burst, release_n):
+def _past_release(k, exit_i, entry_i, burst, release_n, earliest_n=None):
     """
     Return ``(k, after)``: the exit arrival and impulse past the release transient.
 
@@ -454,15 +456,20 @@ def _past_release(k, exit_i, entry_i, burst, release_n):
     The element leaves the entry corner ``release_n`` samples after the de-stress onset (path
     model), where its Hertz load curve ends with an unbounded jerk: a weak transient, which an
     onset read at the low threshold of a clean record takes for the first exit contact. The
-    exit arrival ``k``, when it starts there and is weaker than an arrival that follows it,
-    is skipped (and the burst's sidelobes after it, :func:`_past_sidelobes`). When the band
-    merges the transient with the exit into one arrival, ``after`` (the release's end, index)
-    tells :func:`_exit_onset` to read the first impulse after it (None: no release there).
+    path model keeps the element pinched by the falling inner ring past the geometric pivot
+    (physics.md A3); where the ring does not follow, the element goes as soon as the corner
+    has left its outer contact's overlap (``earliest_n``, samples from the onset), so the
+    release may lie anywhere from that to the model's time. The exit arrival ``k``, when
+    it starts there and is weaker than an arrival that follows it, is skipped (and the
+    burst's sidelobes after it, :func:`_past_sidelobes`). When the band merges the transient
+    with the exit into one arrival, ``after`` (the release's end, index) tells
+    :func:`_exit_onset` to read the first impulse after it (None: no release there).
     """
     parts = burst.parts
     tolerance = _release_tolerance_n(release_n)
     release = entry_i + release_n
-    at_release = abs(exit_i - release) <= tolerance
+    earliest = entry_i + min(release_n, release_n if earliest_n is None else earliest_n)
+    at_release = earliest - tolerance <= exit_i <= release + tolerance
     # An arrival that opens at the de-stress onset itself is the de-stress's own
     # high-frequency content (a short pivot at high speed is almost a step), no exit contact.
     at_entry = parts[k][0] - entry_i <= tolerance
@@ -952,7 +959,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # (The release and a floor landing are the exiting element's own events: an entry read on
     # the next exit belongs to another element.)
     if opt.release_s and not aligned_on_next:
-        moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz)
+        moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz,
+                              (opt.release_min_s or opt.release_s) * fs_hz)
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
         # A landing: after the release (and its transient), clear of the exit burst's onset.

@@ -104,3 +104,48 @@ def textbook_signal(fs_hz=51200.0, duration_s=1.5, pass_hz=107.5, gap_s=3e-4, pi
     power = np.mean(out ** 2)
     out += rng.normal(0.0, math.sqrt(power / 10 ** (snr_db / 10.0)), n)
     return out, entries, exits
+
+
+def hertz_release_signal(fs_hz=48000.0, duration_s=1.0, pass_hz=212.6, gap_s=4.17e-4,
+                         pivot_s=1.17e-4, rise_s=4e-5, impact_share=0.1, slip=0.008,
+                         snr_db=16.0, seed=0, modes=((15750.0, 0.05, 0.3),
+                                                     (17300.0, 0.067, 0.5))):
+    """
+    Return ``(signal, entry_onsets_s, exits_s)``: a Hertz release at the pivot's end.
+
+    Per pass the load falls as Q = (1 - (t / pivot_s)^2)^1.5 from the de-stress onset (its
+    unbounded jerk at the pivot's end, where the element leaves the entry corner, physics.md
+    A3) and comes back at the exit over ``rise_s`` (exponential) with an impact half-sine of
+    20 us and ``impact_share`` of the load. The force is built at 4 x ``fs_hz`` and drives
+    acceleration modes ``(hertz, damping ratio, weight)``; then decimated, with white noise.
+    """
+    rng = np.random.default_rng(seed)
+    up = 4
+    fine = fs_hz * up
+    n = int(round(duration_s * fs_hz)) * up
+    t = np.arange(n) / fine
+    force = np.zeros(n)
+    entries, exits = [], []
+    tk = 0.002
+    while tk + gap_s < duration_s - 0.005:
+        j0, j1 = int(tk * fine), min(n, int((tk + gap_s + 1e-3) * fine))
+        s = t[j0:j1] - tk
+        fall = 1.0 - np.clip(1.0 - (s / pivot_s) ** 2, 0.0, None) ** 1.5
+        fall[s > pivot_s] = 1.0
+        back = np.where(s > gap_s, 1.0 - np.exp(-np.clip(s - gap_s, 0.0, None) / rise_s), 0.0)
+        tau = 2e-5
+        hit = np.where((s > gap_s) & (s < gap_s + tau), np.sin(math.pi * (s - gap_s) / tau), 0.0)
+        force[j0:j1] += -fall * (1.0 - back) + impact_share * hit
+        entries.append(tk)
+        exits.append(tk + gap_s)
+        tk += (1.0 + slip * rng.standard_normal()) / pass_hz
+    spectrum = np.fft.rfft(force)
+    w = 2.0 * math.pi * np.fft.rfftfreq(n, 1.0 / fine)
+    out = np.zeros(n)
+    for f_mode, zeta, weight in modes:
+        w0 = 2.0 * math.pi * f_mode
+        response = -w ** 2 / (w0 ** 2 - w ** 2 + 2j * zeta * w0 * w)
+        out += weight * np.fft.irfft(spectrum * response, n)
+    out = sps.resample_poly(out, 1, up)
+    out += rng.normal(0.0, math.sqrt(np.mean(out ** 2) / 10 ** (snr_db / 10.0)), out.size)
+    return out, np.array(entries), np.array(exits)

@@ -9,7 +9,7 @@ from bearing_health.errors import ParameterError
 from bearing_health.estimator import estimate_recording
 from bearing_health.recording import Recording
 from bearing_health.sources import write_recording
-from estimator_synthetic import spall_signal, textbook_signal
+from estimator_synthetic import hertz_release_signal, spall_signal, textbook_signal
 import numpy as np
 import pytest
 
@@ -97,6 +97,20 @@ def test_a_textbook_gap_on_a_resonance_inside_the_entry_band(resonance_hz):
         res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=SHAFT_HZ,
                                            bearing=bearing), decide_aliasing=False)
         assert res.extra['gap_ms'] * 1e-3 == pytest.approx(gap_s, abs=3.0 / fs)
+
+
+def test_a_release_at_the_pivots_end_is_not_read_as_the_exit():
+    # An outside generator's element leaves the entry corner at the pivot over its outer
+    # contact's approach (0.117 ms at 3551 rpm and 4 kN), before the path model's pinched
+    # release (0.19 ms): the Hertz curve's unbounded jerk there was read as the exit, a
+    # 0.417 ms gap as 0.13 ms (-13.7 samples; 11 of 134 of its cases, -35 to -73 % sizes).
+    fs = 48000.0
+    for seed in (1, 2, 3):
+        x, _, _ = hertz_release_signal(fs, 1.0, rise_s=2e-5, impact_share=0.3, seed=seed)
+        res = estimate_recording(Recording(signal=x, fs_hz=fs, shaft_hz=3551.0 / 60.0,
+                                           load_n=4000.0, bearing=preset('6205')),
+                                 decide_aliasing=False)
+        assert res.extra['gap_ms'] * 1e-3 == pytest.approx(4.17e-4, abs=3.0 / fs)
 
 
 def test_exit_impulses_without_an_entry_are_not_sized():
