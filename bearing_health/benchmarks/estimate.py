@@ -124,39 +124,45 @@ def _grid_case(length_mm, rpm, load_n, seed, spacing_mm):
 
 def _other_seeds(rows, lengths, speeds, loads, spacing_mm):
     """
-    Print the 1-4 mm figures of the grid on its other noise and slip draws, and pooled.
+    Print the grid's figures on its other noise and slip draws, and pooled.
 
     One draw's speed-bias spread moves by several % with the seed (a few cases at 300 rpm
-    read a floor landing or a first touch, whichever the noise favours): the pooled figure
-    over :data:`GRID_SEEDS` is the steadier one.
+    read a floor landing or a first touch, whichever the noise favours), and a one-spacing
+    decision near a threshold flips: the pooled figures over :data:`GRID_SEEDS` are the
+    steadier ones.
     """
-    cases = itertools.product(lengths, speeds, loads)
-    within = [case for case in cases if 1.0 <= case[0] <= 4.0]
-    pooled = [r for r in rows if 1.0 <= r[0] <= 4.0]
-    print(f'  the 1-4 mm cases on other noise and slip draws (seeds {GRID_SEEDS}): '
-          'corrected MAE, speed-bias spread and per-speed bias (%)')
+    print(f'  the grid on other noise and slip draws (seeds {GRID_SEEDS}), 1-4 mm: corrected '
+          'MAE, speed-bias spread and per-speed bias (%); one-spacing decision away from the '
+          'boundary')
+    pooled = []
     for seed in GRID_SEEDS:
         if seed == GRID_SEEDS[0]:
-            seed_rows = pooled[:]
+            seed_rows = list(rows)
         else:
             seed_rows = [row for row in (_grid_case(*case, seed, spacing_mm)[0]
-                                         for case in within) if row is not None]
-            pooled += seed_rows
-        _seed_line(f'seed {seed}', seed_rows, speeds)
-    _seed_line('pooled', pooled, speeds)
-    low, high = _spread_interval([r for r in pooled if np.isfinite(r[3])], speeds)
+                                         for case in itertools.product(lengths, speeds, loads))
+                         if row is not None]
+        pooled += seed_rows
+        _seed_line(f'seed {seed}', seed_rows, speeds, spacing_mm)
+    _seed_line('pooled', pooled, speeds, spacing_mm)
+    low, high = _spread_interval([r for r in pooled if 1.0 <= r[0] <= 4.0
+                                  and np.isfinite(r[3])], speeds)
     print(f'  pooled speed-bias spread resampled: {low:.1f}-{high:.1f} % (16-84 %)')
 
 
-def _seed_line(label, rows, speeds):
-    """Print one line: sized count, corrected MAE, speed-bias spread and per-speed biases."""
-    sized = [r for r in rows if np.isfinite(r[3])]
+def _seed_line(label, rows, speeds, spacing_mm):
+    """Print one line: the 1-4 mm MAE, speed-bias spread and biases; the decisions right."""
+    within = [r for r in rows if 1.0 <= r[0] <= 4.0]
+    sized = [r for r in within if np.isfinite(r[3])]
     errors = {rpm: [100 * (r[3] / r[0] - 1) for r in sized if r[1] == rpm] for rpm in speeds}
     biases = {rpm: np.mean(e) for rpm, e in errors.items() if e}
     mae = np.mean([abs(100 * (r[3] / r[0] - 1)) for r in sized]) if sized else float('nan')
     per_speed = ' '.join(f'{rpm:.0f}:{bias:+.1f}' for rpm, bias in biases.items())
-    print(f'  {label:>8}: {len(sized)}/{len(rows)} sized, MAE {mae:.1f} %, spread '
-          f'{np.ptp(list(biases.values())):.1f} %  ({per_speed})')
+    decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
+    right = sum(r[5] == r[6] for r in decided)
+    print(f'  {label:>8}: {len(sized)}/{len(within)} sized, MAE {mae:.1f} %, spread '
+          f'{np.ptp(list(biases.values())):.1f} %  ({per_speed}); one-spacing {right}/'
+          f'{len(decided)} = {100 * right / max(len(decided), 1):.1f} %')
 
 
 def _timing_errors_ms(res, truth):
