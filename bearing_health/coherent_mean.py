@@ -169,10 +169,10 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     z = hump_sign * (y - high_passed_from(trace, stop + 1))
     # The hump's first peak, then its leading edge extrapolated to its onset through its
     # quarter and half heights over the level just before it (the median over two pivots
-    # ending a pivot before the first excursion: the hump's own echo through the high-pass
-    # is no part of its height): the load falls from the entry corner with a rate rising
-    # linearly from zero (Q ~ (1 - (phi / Delta)^2)^n, dQ/dphi ~ phi at the onset;
-    # physics.md A3).
+    # ending a pivot before the first excursion, or before a broad hump's peak; the hump's
+    # own echo through the high-pass is no part of its height): the load falls from the
+    # entry corner with a rate rising linearly from zero (Q ~ (1 - (phi / Delta)^2)^n,
+    # dQ/dphi ~ phi at the onset; physics.md A3).
     peak = k
     while peak + 1 < stop and z[peak + 1] >= z[peak]:
         peak += 1

@@ -317,7 +317,8 @@ def _above_spread(burst, top, start, factor):
     envelope (peak 1 at its centre); only the power over the noise floor is spread (the mean
     squared envelope is the signal's plus the noise's). The spread is bounded by the largest
     sample from ``start`` to the burst's peak times the kernel, and by the burst's impulses
-    from ``start`` on (:func:`_impulses`) adding in amplitude: a re-stress and its bounce a few
+    from ``start`` on at least as strong as the arrival (:func:`_impulses`; weaker ones are
+    left out, so the bound is a lower one) adding in amplitude: a re-stress and its bounce a few
     samples apart keep their carrier phase from pass to pass, so their sidelobes can add
     coherently in the pass average (2 mm at 3000 rpm and 500 N: a bump 7 samples ahead of the
     first touch stood 2.7 x over the largest single spread, 1.3 x over the coherent sum, and
@@ -459,17 +460,21 @@ def _past_release(k, exit_i, entry_i, burst, release_n, earliest_n=None):
     path model keeps the element pinched by the falling inner ring past the geometric pivot
     (physics.md A3); where the ring does not follow, the element goes as soon as the corner
     has left its outer contact's overlap (``earliest_n``, samples from the onset), so the
-    release may lie anywhere from that to the model's time. The exit arrival ``k``, when
-    it starts there and is weaker than an arrival that follows it, is skipped (and the
-    burst's sidelobes after it, :func:`_past_sidelobes`). When the band merges the transient
-    with the exit into one arrival, ``after`` (the release's end, index) tells
-    :func:`_exit_onset` to read the first impulse after it (None: no release there).
+    release may lie anywhere from that to the model's time (None: at the model's time). The
+    exit arrival ``k``, when it starts there and is weaker than an arrival that follows it,
+    is skipped (and the burst's sidelobes after it, :func:`_past_sidelobes`): a light first
+    touch in that window with a stronger arrival after it is skipped too, the price of the
+    window (a release read as the exit had sized a 2 mm spall 0.8 mm). When the band merges
+    the transient with the exit into one arrival at the model's release time, ``after`` (the
+    release's end, index) tells :func:`_exit_onset` to read the first impulse after it (None:
+    no release there, or a merged one in the window's early part).
     """
     parts = burst.parts
     tolerance = _release_tolerance_n(release_n)
     release = entry_i + release_n
     earliest = entry_i + min(release_n, release_n if earliest_n is None else earliest_n)
     at_release = earliest - tolerance <= exit_i <= release + tolerance
+    at_model_release = abs(exit_i - release) <= tolerance
     # An arrival that opens at the de-stress onset itself is the de-stress's own
     # high-frequency content (a short pivot at high speed is almost a step), no exit contact.
     at_entry = parts[k][0] - entry_i <= tolerance
@@ -477,7 +482,10 @@ def _past_release(k, exit_i, entry_i, burst, release_n, earliest_n=None):
         return k, None
     if k + 1 < len(parts) and parts[k][1] < max(part[1] for part in parts[k + 1:]):
         return k + 1 + _past_sidelobes(burst, parts[k + 1:]), None
-    return k, release + tolerance if at_release else None
+    # Merged with what follows, only the model's release time is trusted: the first touch of
+    # a short spall at heavy load lies in the window's early part (1 mm at 3600 rpm and 5 kN
+    # read 3 samples late when it was skipped there).
+    return k, release + tolerance if at_model_release else None
 
 
 def _release_tolerance_n(release_n):
@@ -960,7 +968,8 @@ def detect_events(samples, fs_hz, period_s, options=None, whitened=None, impact_
     # the next exit belongs to another element.)
     if opt.release_s and not aligned_on_next:
         moved = _past_release(exit_k, exit_i, entry_i, burst, opt.release_s * fs_hz,
-                              (opt.release_min_s or opt.release_s) * fs_hz)
+                              (opt.release_s if opt.release_min_s is None
+                               else opt.release_min_s) * fs_hz)
         if moved != (exit_k, None):
             exit_i = _exit_onset(burst, *moved)
         # A landing: after the release (and its transient), clear of the exit burst's onset.

@@ -185,6 +185,32 @@ def test_the_release_transient_is_skipped_only_where_the_path_model_puts_it():
     assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
 
 
+def test_the_release_window_runs_from_the_outer_contacts_pivot_to_the_model():
+    energy, kernel = _kernel_burst([(101, 5.0), (110, 100.0)], size=160)
+    onset = ev._burst_onset(energy, 0, 110, 0.5, 20)
+    burst = ev._Burst(energy, 110, 1e-6, kernel, 1.0, True,
+                      ev._arrivals(energy, onset, 110, 0.5))
+    exit_i = ev._exit_onset(burst, 0)
+    # Entry at 90: the model releases at 20 samples, the outer contact's pivot at 11 (where a
+    # ring that does not follow lets the element go): the arrival at 101 is the release.
+    assert ev._past_release(0, exit_i, 90.0, burst, 20.0) == (0, None)
+    moved = ev._past_release(0, exit_i, 90.0, burst, 20.0, 11.0)
+    assert ev._exit_onset(burst, *moved) == pytest.approx(110.0, abs=1.0)
+    # Before the window's start (pivot 16, tolerance 4): an exit contact, kept.
+    assert ev._past_release(0, exit_i, 90.0, burst, 20.0, 16.0) == (0, None)
+
+
+def test_an_arrival_merged_in_the_release_windows_early_part_is_kept():
+    # The first arrival at 101 merges with 105 and 109; entry at 90, the model's release at 14
+    # samples (tolerance 2.8) misses it, the outer contact's pivot (11) reaches it. Merged,
+    # it may be a short spall's first touch at heavy load: kept, as without the window.
+    burst = _merged_burst([(101, 10.0), (105, 40.0), (109, 100.0)], True)
+    assert len(burst.parts) == 1
+    exit_i = ev._exit_onset(burst, 0)
+    assert ev._past_release(0, exit_i, 90.0, burst, 14.0, 11.0) == (0, None)
+    assert ev._past_release(0, exit_i, 90.0, burst, 14.0) == (0, None)
+
+
 def test_a_release_merged_with_the_exit_is_skipped_to_the_first_impulse_after_it():
     # The release at 100 and the first touch at 104 under one arrival (no valley).
     burst = _merged_burst([(100, 10.0), (104, 40.0), (108, 100.0)], True)

@@ -139,9 +139,12 @@ def _other_seeds(rows, lengths, speeds, loads, spacing_mm):
         if seed == GRID_SEEDS[0]:
             seed_rows = list(rows)
         else:
-            seed_rows = [row for row in (_grid_case(*case, seed, spacing_mm)[0]
-                                         for case in itertools.product(lengths, speeds, loads))
-                         if row is not None]
+            results = [_grid_case(*case, seed, spacing_mm)
+                       for case in itertools.product(lengths, speeds, loads)]
+            seed_rows = [row for row, _ in results if row is not None]
+            failed = len(results) - len(seed_rows)
+            if failed:
+                print(f'  seed {seed}: {failed} simulation(s) failed, left out')
         pooled += seed_rows
         _seed_line(f'seed {seed}', seed_rows, speeds, spacing_mm)
     _seed_line('pooled', pooled, speeds, spacing_mm)
@@ -160,8 +163,9 @@ def _seed_line(label, rows, speeds, spacing_mm):
     per_speed = ' '.join(f'{rpm:.0f}:{bias:+.1f}' for rpm, bias in biases.items())
     decided = [r for r in rows if abs(r[0] / spacing_mm - 1) > 0.1]
     right = sum(r[5] == r[6] for r in decided)
+    spread = np.ptp(list(biases.values())) if biases else float('nan')
     print(f'  {label:>8}: {len(sized)}/{len(within)} sized, MAE {mae:.1f} %, spread '
-          f'{np.ptp(list(biases.values())):.1f} %  ({per_speed}); one-spacing {right}/'
+          f'{spread:.1f} %  ({per_speed}); one-spacing {right}/'
           f'{len(decided)} = {100 * right / max(len(decided), 1):.1f} %')
 
 
