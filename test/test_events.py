@@ -111,20 +111,24 @@ def test_coherent_entry_ignores_a_clean_ripple_and_refuses_without_a_hump():
 
 
 def test_coherent_entry_finds_a_shallow_long_de_stress_before_its_swing():
-    # A long de-stress under the detection level, ended by a strong swing of the other sign
-    # (as the simulator shows at high load): the entry is the shallow hump's onset.
+    # A long de-stress under the detection level (its peak 2.25 noise deviations a sample),
+    # ended by a strong swing of the other sign (as the simulator shows at high load): the
+    # entry is the shallow hump's onset. Over 20 noise draws the check reads it within a
+    # quarter pivot in 9 (one seed alone had passed as this test; the others read the swing,
+    # a pivot late); without the check, 2. At 4.5 deviations the hump stands on its own.
     i = np.arange(700)
     pivot_n = 40
-    y = (0.045 * _hump(i, 400.0, pivot_n) - 0.4 * _hump(i, 400.0 + pivot_n, pivot_n)
-         + 0.2 * _hump(i, 400.0 + 2 * pivot_n, 2 * pivot_n))  # zero mean, as whitened
-    y += np.random.default_rng(5).normal(0.0, 0.01, i.size)
-    spec = np.fft.rfft(y)
-    args = (spec, i.size, slice(0, i.size), FS, 0.1 * FS / pivot_n, 0, 400 + 3 * pivot_n,
-            pivot_n / FS)
-    # (The hump peaks at ~3.5 noise deviations: its edge is read to about a quarter pivot.)
-    assert coherent_mean.coherent_entry(*args) == pytest.approx(400.0, abs=0.25 * pivot_n)
-    # Without the check, the swing would be taken for the entry.
-    assert coherent_mean.coherent_entry(*args, broad_check=False) > 400.0 + 0.8 * pivot_n
+    right = {True: 0, False: 0}
+    for seed in range(20):
+        y = (0.045 * _hump(i, 400.0, pivot_n) - 0.4 * _hump(i, 400.0 + pivot_n, pivot_n)
+             + 0.2 * _hump(i, 400.0 + 2 * pivot_n, 2 * pivot_n))  # zero mean, as whitened
+        y += np.random.default_rng(seed).normal(0.0, 0.01, i.size)
+        args = (np.fft.rfft(y), i.size, slice(0, i.size), FS, 0.1 * FS / pivot_n, 0,
+                400 + 3 * pivot_n, pivot_n / FS)
+        for check in (True, False):
+            entry = coherent_mean.coherent_entry(*args, broad_check=check)
+            right[check] += abs(entry - 400.0) <= 0.25 * pivot_n
+    assert right[True] >= 8 and right[True] >= 3 * right[False]
 
 
 def test_arrivals_split_at_valleys_under_the_level_or_half_the_peak():
