@@ -20,15 +20,19 @@ RECORDS = {  # file: (rpm, fs_hz, fault)
 }
 
 
-@pytest.fixture(scope='module')
-def results():
+def _read(name):
+    """Return the record's drive-end recording, or skip when the data folder is absent."""
     if not DATA.is_dir():
         pytest.skip(f'CWRU data folder absent ({DATA})')
+    return sources.read_input(DATA / name, channel='DE', fs_hz=RECORDS[name][1])
+
+
+@pytest.fixture(scope='module')
+def results():
     out = {}
-    for name, (rpm, fs, _) in RECORDS.items():
-        rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
+    for name, (rpm, _, _) in RECORDS.items():
         # The whole record (about 10 s), as a user would run it.
-        out[name] = estimate_recording(rec, bearing=preset('6205'), shaft_hz=rpm / 60.0,
+        out[name] = estimate_recording(_read(name), bearing=preset('6205'), shaft_hz=rpm / 60.0,
                                        decide_aliasing=False)
     return out
 
@@ -69,12 +73,9 @@ def test_12_khz_small_pit_is_refused_not_sized(results):
 
 
 def test_first_three_seconds_agree_on_the_order(results):
-    if not DATA.is_dir():
-        pytest.skip(f'CWRU data folder absent ({DATA})')
     sizes = {}
     for name in ('1797_OR@6_7_DE48.npz', '1797_OR@6_21_DE48.npz'):
-        rec = sources.read_input(DATA / name, channel='DE', fs_hz=48000.0)
-        sizes[name] = estimate_recording(rec, bearing=preset('6205'), shaft_hz=1797 / 60.0,
+        sizes[name] = estimate_recording(_read(name), bearing=preset('6205'), shaft_hz=1797 / 60.0,
                                          max_analysis_s=3.0, decide_aliasing=False)
     assert (sizes['1797_OR@6_21_DE48.npz'].defect_size_mm
             > sizes['1797_OR@6_7_DE48.npz'].defect_size_mm)
@@ -86,11 +87,8 @@ def test_a_given_speed_a_few_percent_off_names_no_wrong_fault(name, speed_error)
     # A nameplate speed on a loaded motor: the true comb 2-4 % off beats the weaker family
     # that falls within the tolerance (the 0.021 in record's 1.5 x BPFO line read inner race
     # at 2 % low). Either the right fault or "the speed looks wrong", never another fault.
-    if not DATA.is_dir():
-        pytest.skip(f'CWRU data folder absent ({DATA})')
     rpm, fs, fault = RECORDS[name]
-    rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
-    res = estimate_recording(rec, bearing=preset('6205'), max_analysis_s=3.0,
+    res = estimate_recording(_read(name), bearing=preset('6205'), max_analysis_s=3.0,
                              shaft_hz=rpm * (1.0 + speed_error) / 60.0, decide_aliasing=False)
     assert res.fault_type in (fault, 'none'), res.message
     if res.fault_type == 'none':
@@ -100,11 +98,9 @@ def test_a_given_speed_a_few_percent_off_names_no_wrong_fault(name, speed_error)
 def test_a_speed_ramp_over_the_record_is_said_not_ok():
     # The 0.021 in record warped so the shaft ramps 4 % over it (-2 % .. +2 % of the speed
     # given): every fault line smears, and it had read OK "no bearing fault signature".
-    if not DATA.is_dir():
-        pytest.skip(f'CWRU data folder absent ({DATA})')
     import numpy as np
     rpm, fs, _ = RECORDS['1797_OR@6_21_DE48.npz']
-    x = sources.read_input(DATA / '1797_OR@6_21_DE48.npz', channel='DE', fs_hz=fs).signal
+    x = _read('1797_OR@6_21_DE48.npz').signal
     t = np.arange(x.size) / fs
     reached = np.cumsum(1.0 + 0.04 * (t / t[-1] - 0.5)) / fs  # input time at each output time
     warped = np.interp(reached[:np.searchsorted(reached, t[-1])], t, x)
@@ -118,12 +114,10 @@ def test_a_sensor_that_cuts_off_the_impact_band_gives_no_burst_decision():
     # The 0.021 in record low-passed at 5 kHz (a sensor or mount that cuts off there): the
     # one-spacing burst band (6-21.6 kHz) holds no impacts, and a 2.8 'burst' of its residue
     # had called the 0.5 mm pit 19.5 mm, beyond one spacing.
-    if not DATA.is_dir():
-        pytest.skip(f'CWRU data folder absent ({DATA})')
     from scipy import signal as sps
     from bearing_health.recording import Recording
     rpm, fs, _ = RECORDS['1797_OR@6_21_DE48.npz']
-    x = sources.read_input(DATA / '1797_OR@6_21_DE48.npz', channel='DE', fs_hz=fs).signal
+    x = _read('1797_OR@6_21_DE48.npz').signal
     low = sps.sosfiltfilt(sps.butter(6, 5000.0, 'low', fs=fs, output='sos'), x)
     res = estimate_recording(Recording(low, fs), bearing=preset('6205'), shaft_hz=rpm / 60.0)
     assert res.fault_type == 'outer_race'
@@ -136,11 +130,8 @@ def test_a_sensor_that_cuts_off_the_impact_band_gives_no_burst_decision():
 def test_half_the_speed_given_is_said_not_sized(name):
     # The 0.007 in record's 1.5 x BPFO line stands at 15.5 dB on the odd harmonics of the
     # comb at half speed (even ones 44 dB): it had read ERROR 16.95 mm.
-    if not DATA.is_dir():
-        pytest.skip(f'CWRU data folder absent ({DATA})')
     rpm, fs, _ = RECORDS[name]
-    rec = sources.read_input(DATA / name, channel='DE', fs_hz=fs)
-    res = estimate_recording(rec, bearing=preset('6205'), shaft_hz=0.5 * rpm / 60.0,
+    res = estimate_recording(_read(name), bearing=preset('6205'), shaft_hz=0.5 * rpm / 60.0,
                              decide_aliasing=False)
     assert res.fault_type == 'none' and res.level == 'WARN', res.message
     assert math.isnan(res.defect_size_mm) and 'speed' in res.message
