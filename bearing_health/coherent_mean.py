@@ -116,7 +116,8 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     pre-whitening the de-stress shows as a hump of one sign lasting about the pivot time
     ``pivot_s`` (physics.md B: the load falls smoothly from the entry corner): the first
     excursion beyond ``level`` noise deviations, after the previous pass has rung down, is
-    taken and its leading edge extrapolated to zero. Raises :class:`SignalError` when none
+    taken and its leading edge extrapolated to its onset over the level just ahead of it,
+    less the exit's echo through the high-pass. Raises :class:`SignalError` when none
     stands out. ``low_hz`` removes the slow synchronous wander of the shaft below it.
     ``broad_check``: when a sustained excursion of the other sign (pivot-long means beyond
     ``broad_level`` of their own noise) precedes the first excursion within one and a half
@@ -154,7 +155,7 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
         span = max(3, pivot_n)
         lo = max(start, k - int(1.5 * pivot_n) - span)
         if k - lo > span:
-            before = z[lo:k] - math.copysign(1.0, y[k]) * high_passed_from(trace, k)[lo:k]
+            before = z[lo:k] - hump_sign * high_passed_from(trace, k)[lo:k]
             sums = np.concatenate(([0.0], np.cumsum(-before)))
             means = (sums[span:] - sums[:-span]) / span
             limit = broad_level * sigma * math.sqrt(3.0 / span)
@@ -176,10 +177,10 @@ def coherent_entry(mean_spec, mean_n, crop, fs_hz, low_hz, start, stop, pivot_s,
     peak = k
     while peak + 1 < stop and z[peak + 1] >= z[peak]:
         peak += 1
-    lo = max(start, k - 3 * pivot_n)
-    before = z[lo:max(lo + 1, k - pivot_n)]
-    base = float(np.clip(np.median(before), -0.5 * z[peak], 0.5 * z[peak]))
-    z = z - base
+    ahead_from = max(start, k - 3 * pivot_n)
+    ahead = z[ahead_from:max(ahead_from + 1, k - pivot_n)]
+    reach = 0.5 * abs(z[peak])
+    z = z - float(np.clip(np.median(ahead), -reach, reach))
     edges = []
     for fraction in (0.25, 0.5):
         edge_level = fraction * z[peak]

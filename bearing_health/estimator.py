@@ -351,8 +351,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
     defl = sizing.operating_deflections(bearing, load_n,
                                         math.radians(opt.defect_angle_from_load_deg))
     # Expected de-stress pivot time x_d / v (physics.md A3): sets the event bands.
-    pivot_s = (sizing.corner_angle_rad(bearing, defl.approach_m)
-               / cage_speed_rad_s(bearing, shaft_eff))
+    omega_c = cage_speed_rad_s(bearing, shaft_eff)
+    pivot_s = sizing.corner_angle_rad(bearing, defl.approach_m) / omega_c
     try:
         release_s = release_min_s = None
         if opt.entry_marker == 'onset':  # the release time counts from the de-stress onset
@@ -361,9 +361,8 @@ def _estimate(recording, bearing, shaft_hz, load_n, opt, notes, result):
                                               opt.shaft_mass_kg)
             # (Without the inner ring's push the element leaves once the corner clears its
             # outer contact's overlap: the earliest release.)
-            release_min_s = (sizing.corner_angle_rad(bearing, defl.approach_m
-                                                     * (1.0 - defl.inner_share))
-                             / cage_speed_rad_s(bearing, shaft_eff))
+            release_min_s = sizing.corner_angle_rad(
+                bearing, defl.approach_m * (1.0 - defl.inner_share)) / omega_c
         events = ev.detect_events(x, fs, 1.0 / bpfo,
                                   ev.EventOptions(min_passes=opt.min_passes, pivot_s=pivot_s,
                                                   release_s=release_s,

@@ -309,7 +309,7 @@ def _past_sidelobes(burst, parts, factor=2.0):
     return len(parts) - 1
 
 
-def _above_spread(burst, top, start, factor):
+def _above_spread(burst, top, start, factor, impulses=None):
     """
     Whether ``energy[top]`` stands ``factor`` x above what the burst from ``start`` spreads.
 
@@ -322,7 +322,10 @@ def _above_spread(burst, top, start, factor):
     samples apart keep their carrier phase from pass to pass, so their sidelobes can add
     coherently in the pass average (2 mm at 3000 rpm and 500 N: a bump 7 samples ahead of the
     first touch stood 2.7 x over the largest single spread, 1.3 x over the coherent sum, and
-    was read as the exit, 0.11 ms early). Nothing after ``top``: True.
+    was read as the exit, 0.11 ms early). Nothing after ``top``: True. ``impulses``: the
+    burst's impulses from ``start`` on to any lower threshold (:func:`_impulses`), for many
+    calls with one ``start``: CLEAN's powers only fall, so those as strong as the arrival are
+    the same ones.
     """
     energy, kernel, base = burst.energy, burst.kernel, burst.base
     later = np.arange(start, burst.stop + 1)
@@ -334,8 +337,10 @@ def _above_spread(burst, top, start, factor):
     lags = np.clip(kernel.size // 2 + top - later, 0, kernel.size - 1)
     spread = float(np.max((energy[later] - base) * kernel[lags]))
     centre_lags = np.arange(kernel.size, dtype=float) - kernel.size // 2
+    if impulses is None:
+        impulses = _impulses(burst, start, excess)
     coherent = sum(math.sqrt(power * np.interp(top - t, centre_lags, kernel, 0.0, 0.0))
-                   for t, power in _impulses(burst, start, excess) if t >= start) ** 2
+                   for t, power in impulses if t >= start and power >= excess) ** 2
     return excess >= factor * max(spread, coherent)
 
 
@@ -472,7 +477,7 @@ def _past_release(k, exit_i, entry_i, burst, release_n, earliest_n=None):
     parts = burst.parts
     tolerance = _release_tolerance_n(release_n)
     release = entry_i + release_n
-    earliest = entry_i + min(release_n, release_n if earliest_n is None else earliest_n)
+    earliest = entry_i + (release_n if earliest_n is None else min(earliest_n, release_n))
     at_release = earliest - tolerance <= exit_i <= release + tolerance
     at_model_release = abs(exit_i - release) <= tolerance
     # An arrival that opens at the de-stress onset itself is the de-stress's own
@@ -512,6 +517,7 @@ def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
     i = max(int(math.ceil(lo)), 1)
     hi = min(int(math.floor(hi)), burst.stop)
     spread_from = hi if spread_from is None else min(int(math.floor(spread_from)), burst.stop)
+    impulses = None  # (the burst's from spread_from on, once, for every candidate)
     while i < hi:
         if energy[i] <= level:
             i += 1
@@ -520,7 +526,9 @@ def _floor_landing(burst, lo, hi, level, spread_from=None, factor=2.0):
         while end < hi and energy[end] > level:
             end += 1
         top = i + int(np.argmax(energy[i:end]))
-        if _above_spread(burst, top, spread_from, factor):
+        if impulses is None:
+            impulses = _impulses(burst, spread_from, level - burst.base)
+        if _above_spread(burst, top, spread_from, factor, impulses):
             return sig.rising_crossing(energy, i, level)
         i = end
     return None
